@@ -1,0 +1,260 @@
+"""``simulate``: run a circuit for a duration in one ``jax.lax.scan`` and record it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from neurorat._names import unknown_name_message
+from neurorat.circuits.circuit import Circuit, CircuitError, check_dt
+from neurorat.lesion import Lesion
+from neurorat.recording import json_attr, provenance
+
+
+def simulate(
+    circuit: Circuit,
+    inputs: Mapping[str, object] | None = None,
+    dt: float = 0.001,
+    *,
+    duration: float | None = None,
+    lesion=None,
+    record: Sequence[str] | None = None,
+    seed: int | Sequence[int] = 0,
+    batch_dim: str | None = None,
+    params=None,
+    progress: bool = False,
+    chunk_steps: int | None = None,
+) -> xr.Dataset:
+    """Simulate ``circuit`` and return its recording as an ``xarray.Dataset``.
+
+    Parameters
+    ----------
+    circuit : the :class:`~neurorat.circuits.Circuit` to run.
+    inputs : input name -> values: an array ``(time, size)``, or a constant ``(size,)`` or scalar
+        held for ``duration``. With ``batch_dim`` every input has a leading batch axis (``(batch,
+        time, size)`` or ``(batch, size)``) and the runs are vmapped. Missing inputs are zero.
+    dt : time step in seconds.
+    duration : run length in seconds when inputs are constants (or absent).
+    lesion : a :class:`~neurorat.Lesion` or its string form; a list (or dict name -> lesion)
+        runs one vmapped condition per entry, labelled by a leading ``condition`` dim.
+    record : names of populations (or inputs) to record; default all.
+    seed : noise seed; a sequence gives a leading ``seed`` dim (one vmapped run per seed).
+    batch_dim : name of the leading batch axis of ``inputs`` (e.g. ``"trial"``).
+    params : a :class:`~neurorat.circuits.CircuitParams` to use instead of the defaults.
+    progress : show a progress bar (the scan runs in chunks).
+    chunk_steps : steps per compiled chunk (default: the whole run, or 5000 with progress).
+
+    Returns
+    -------
+    Dataset with one variable per recorded name, dims ``(condition?, seed?, batch?, time,
+    <unit dim>)``, ``time`` in seconds (the end of each step), and attrs ``dt``, ``lesion``,
+    ``parameters``, ``circuit`` and provenance. Spiking populations add ``<name>_spikes``.
+    """
+    dt = check_dt(dt)
+    xs, n_steps, n_batch = _prepare_inputs(circuit, inputs, dt, duration, batch_dim)
+    record = _prepare_record(circuit, record)
+
+    conditions, names = _conditions(lesion)
+    if params is not None and conditions is not None:
+        raise ValueError("give either params= or a list of lesions, not both")
+    seeds = None if isinstance(seed, int | np.integer) else [int(s) for s in seed]
+    if seeds is not None and not seeds:
+        raise ValueError("seed must be an integer or a non-empty sequence of integers")
+
+    if params is None:
+        lesions = conditions if conditions is not None else [Lesion.parse(lesion)]
+        for each in lesions:
+            each.validate(circuit)
+        entries = max(circuit.lesion_table(each, dt)[0].shape[1] for each in lesions)
+        stacked = [circuit.params(each, dt=dt, entries=entries) for each in lesions]
+        params = stacked[0] if conditions is None else _stack(stacked)
+
+    step = circuit.compile(dt)
+
+    def run_chunk(p, state, x):
+        def body(s, xt):
+            s, out = step(p, s, xt)
+            return s, {k: out[k] for k in record}
+
+        return jax.lax.scan(body, state, x)
+
+    fn, state = run_chunk, None
+    keys = [jax.random.PRNGKey(s) for s in (seeds or [int(seed)])]
+    init = jax.vmap(lambda k: circuit.initial_state(k))(jnp.stack(keys))
+    if seeds is None:
+        init = jax.tree.map(lambda a: a[0], init)
+    if n_batch is not None:
+        fn = jax.vmap(fn, in_axes=(None, 0, 0))
+        init = _broadcast(init, n_batch, axis=1 if seeds is not None else 0)
+    if seeds is not None:
+        fn = jax.vmap(fn, in_axes=(None, 0, None))
+    if conditions is not None:
+        fn = jax.vmap(fn, in_axes=(0, 0, None))
+        init = _broadcast(init, len(conditions), axis=0)
+    state = init
+    fn = jax.jit(fn)
+
+    time_axis = 1 if n_batch is not None else 0
+    chunk = chunk_steps or (5000 if progress else n_steps)
+    chunk = max(1, min(int(chunk), n_steps))
+    pieces: dict[str, list[np.ndarray]] = {k: [] for k in record}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_steps, desc=f"simulate {circuit.name}", unit="step")
+    for begin in range(0, n_steps, chunk):
+        stop = min(begin + chunk, n_steps)
+        x = {k: jax.lax.slice_in_dim(v, begin, stop, axis=time_axis) for k, v in xs.items()}
+        state, out = fn(params, state, x)
+        for k in record:
+            pieces[k].append(np.asarray(out[k]))
+        if bar is not None:
+            bar.update(stop - begin)
+    if bar is not None:
+        bar.close()
+
+    batch_dims = []
+    coords: dict[str, object] = {}
+    if conditions is not None:
+        batch_dims.append("condition")
+        coords["condition"] = names
+    if seeds is not None:
+        batch_dims.append("seed")
+        coords["seed"] = seeds
+    if n_batch is not None:
+        batch_dims.append(batch_dim)
+        coords[batch_dim] = np.arange(n_batch)
+    t_axis = len(batch_dims)
+    coords["time"] = ("time", (np.arange(n_steps) + 1) * dt, {"units": "s"})
+    data_vars = {}
+    for name in record:
+        values = np.concatenate(pieces[name], axis=t_axis)
+        dim, unit_coords = _unit_dim(circuit, name)
+        data_vars[name] = ((*batch_dims, "time", dim), values)
+        if unit_coords is not None:
+            coords[dim] = list(unit_coords)
+    ds = xr.Dataset(data_vars, coords=coords)
+    ds.attrs.update(
+        dt=dt,
+        duration=n_steps * dt,
+        lesion=str(Lesion.parse(lesion)) if conditions is None else json_attr(names),
+        seed=int(seed) if seeds is None else json_attr(seeds),
+        circuit=circuit.name,
+        structure=json_attr(circuit.to_dict()),
+        parameters=json_attr({k: v.default for k, v in circuit.parameters.items()}),
+        **provenance(),
+    )
+    return ds
+
+
+def _prepare_inputs(circuit, inputs, dt, duration, batch_dim):
+    inputs = dict(inputs or {})
+    specs = circuit.inputs
+    for name in inputs:
+        if name not in specs:
+            raise CircuitError(unknown_name_message("input", name, specs))
+    lead = 1 if batch_dim is not None else 0
+    if batch_dim is not None and not isinstance(batch_dim, str):
+        raise ValueError(f"batch_dim must be a dim name such as 'trial', got {batch_dim!r}")
+    steps = None
+    if duration is not None:
+        duration = float(duration)
+        if not math.isfinite(duration) or duration <= 0:
+            raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+        steps = int(round(duration / dt))
+        if steps < 1:
+            raise ValueError(f"duration {duration} s is shorter than one step of dt = {dt} s")
+    arrays, n_batch = {}, None
+    for name, value in inputs.items():
+        a = np.asarray(value, dtype=np.float32)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"input {name!r} contains NaN or infinite values")
+        size = specs[name].size
+        if lead and a.ndim == 0:
+            raise ValueError(f"with batch_dim={batch_dim!r}, input {name!r} needs a batch axis")
+        if lead:
+            if n_batch is not None and a.shape[0] != n_batch:
+                raise ValueError(
+                    f"input {name!r} has batch size {a.shape[0]}, others have {n_batch}"
+                )
+            n_batch = a.shape[0]
+        core = a.shape[lead:]
+        if core in ((), (size,)) or (size == 1 and core == (1,)):
+            if steps is None:
+                raise ValueError(
+                    f"input {name!r} is constant; give duration= (seconds) or an array "
+                    f"of shape (time, {size})"
+                )
+            a = np.broadcast_to(a.reshape(a.shape[:lead] + (1, -1)), a.shape[:lead] + (steps, size))
+        elif len(core) == 2 and core[1] == size:
+            if steps is not None and core[0] != steps:
+                raise ValueError(
+                    f"input {name!r} has {core[0]} time steps but duration {duration} s at "
+                    f"dt {dt} s is {steps} steps"
+                )
+            steps = core[0] if steps is None else steps
+        else:
+            raise ValueError(
+                f"input {name!r} must have shape (time, {size}), ({size},) or scalar"
+                + (f" after the batch axis {batch_dim!r}" if lead else "")
+                + f"; got {a.shape}"
+            )
+        arrays[name] = a
+    if steps is None:
+        raise ValueError("give duration= (seconds) or time-varying inputs")
+    for name, a in arrays.items():
+        if a.shape[lead] != steps:
+            raise ValueError(f"input {name!r} has {a.shape[lead]} steps, expected {steps}")
+    if batch_dim is not None and n_batch is None:
+        raise ValueError(f"batch_dim={batch_dim!r} given but no inputs to batch over")
+    return {k: jnp.asarray(v) for k, v in arrays.items()}, steps, n_batch
+
+
+def _prepare_record(circuit, record):
+    available = list(circuit.populations) + list(circuit.inputs)
+    spiking = [f"{n}_spikes" for n, s in circuit.populations.items() if s.spiking]
+    if record is None:
+        return list(circuit.populations) + spiking
+    if isinstance(record, str):
+        record = [record]
+    out = []
+    for name in record:
+        if name not in available and name not in spiking:
+            raise CircuitError(unknown_name_message("population", name, available + spiking))
+        out.append(name)
+    return out
+
+
+def _conditions(lesion):
+    if isinstance(lesion, Mapping):
+        if not lesion:
+            raise ValueError("the lesion mapping is empty")
+        return [Lesion.parse(v) for v in lesion.values()], [str(k) for k in lesion]
+    if isinstance(lesion, list | tuple):
+        if not lesion:
+            raise ValueError("the list of lesions is empty")
+        parsed = [Lesion.parse(v) for v in lesion]
+        return parsed, [str(v) for v in parsed]
+    return None, None
+
+
+def _stack(trees):
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def _broadcast(tree, n, axis):
+    return jax.tree.map(lambda a: jnp.repeat(jnp.expand_dims(a, axis), n, axis=axis), tree)
+
+
+def _unit_dim(circuit, name):
+    base = (
+        name[: -len("_spikes")] if name.endswith("_spikes") and name not in circuit.inputs else name
+    )
+    spec = circuit.populations.get(base) or circuit.inputs.get(base)
+    return spec.dim, spec.coords
