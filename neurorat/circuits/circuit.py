@@ -111,6 +111,7 @@ class Circuit:
         self._check_new_name(name)
         _check_size(name, size)
         dim = self._unit_dim(name, size, dim)
+        coords = self._dim_coords(dim, coords)
         self._inputs[name] = InputSpec(name, int(size), dim, _coords(coords, size, name))
         self._changed()
         return self
@@ -129,6 +130,7 @@ class Circuit:
                 )
         n = population.n
         dim = self._unit_dim(name, n, dim)
+        coords = self._dim_coords(dim, coords)
         spiking = bool(getattr(population, "spiking", False))
         self._populations[name] = PopulationSpec(
             name, n, area, dim, _coords(coords, n, name), spiking
@@ -494,6 +496,15 @@ class Circuit:
             if name in table:
                 raise CircuitError(f"{kind} {name!r} already exists in circuit {self.name!r}")
 
+    def _dim_coords(self, dim, coords):
+        """Units sharing a dim share its coords: inherit them when none are given."""
+        if coords is not None:
+            return coords
+        for spec in [*self._inputs.values(), *self._populations.values()]:
+            if spec.dim == dim and spec.coords is not None:
+                return spec.coords
+        return None
+
     def _unit_dim(self, name, n, dim):
         if dim is not None:
             for spec in [*self._inputs.values(), *self._populations.values()]:
@@ -544,6 +555,7 @@ def _make_step(snapshot, dt):
             x = external.get(spec.name)
             x = jnp.zeros((spec.size,), jnp.float32) if x is None else jnp.asarray(x, jnp.float32)
             values[spec.name] = gains[index[spec.name]] * x
+        outputs = {spec.name: values[spec.name] for spec in inputs}
         for spec in populations:
             values[spec.name] = gains[index[spec.name]] * pops[spec.name].output(
                 state.populations[spec.name]
@@ -557,7 +569,7 @@ def _make_step(snapshot, dt):
                 p.pattern, w, values[p.source], sizes[p.target]
             )
         key, *keys = jax.random.split(state.key, len(populations) + 1)
-        new_states, outputs = {}, {}
+        new_states = {}
         for spec, k, has_noise in zip(populations, keys, noisy, strict=True):
             pop = pops[spec.name]
             s = pop.update(
