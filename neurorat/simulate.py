@@ -78,6 +78,7 @@ def simulate(
 
     def run_chunk(p, state, x):
         def body(s, xt):
+            xt = {k: v for k, v in xt.items() if k != "_step"}
             s, out = step(p, s, xt)
             return s, {k: out[k] for k in record}
 
@@ -213,7 +214,11 @@ def _prepare_inputs(circuit, inputs, dt, duration, batch_dim):
             raise ValueError(f"input {name!r} has {a.shape[lead]} steps, expected {steps}")
     if batch_dim is not None and n_batch is None:
         raise ValueError(f"batch_dim={batch_dim!r} given but no inputs to batch over")
-    return {k: jnp.asarray(v) for k, v in arrays.items()}, steps, n_batch
+    xs = {k: jnp.asarray(v) for k, v in arrays.items()}
+    # A step counter gives the scan its length even when no input is given.
+    counter = np.arange(steps, dtype=np.int32)
+    xs["_step"] = jnp.asarray(counter if batch_dim is None else np.tile(counter, (n_batch, 1)))
+    return xs, steps, n_batch
 
 
 def _prepare_record(circuit, record):

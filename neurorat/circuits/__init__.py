@@ -24,3 +24,24 @@ __all__ = [
     "Projection",
     "lesion_gains",
 ]
+
+from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia  # noqa: E402
+from neurorat.circuits.selection import (  # noqa: E402
+    clean_selection,
+    closely_fought,
+    disinhibited,
+    efficiency,
+    resting_level,
+    selected,
+)
+
+__all__ += [
+    "VARIANTS",
+    "basal_ganglia",
+    "clean_selection",
+    "closely_fought",
+    "disinhibited",
+    "efficiency",
+    "resting_level",
+    "selected",
+]

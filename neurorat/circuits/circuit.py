@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -226,7 +226,82 @@ class Circuit:
                 raise CircuitError(f"modulation coefficient of {name!r} is not finite")
         self._projections[name] = Projection(name, source, target, pattern, modulation)
         self._weights[name] = weight
+        self._last_projection = name
         self._changed()
+        return self
+
+    def include(
+        self,
+        other: Circuit,
+        prefix: str,
+        *,
+        sources: Mapping[str, str] | None = None,
+        area: str | None = None,
+        coords: Mapping[str, Sequence] | None = None,
+    ) -> Circuit:
+        """Copy every population and projection of ``other`` into this circuit as
+        ``"<prefix>.<name>"`` (e.g. two basal ganglia as ``dorsal.gpi`` and ``ventral.gpi``).
+
+        ``sources`` maps inputs of ``other`` to inputs or populations of this circuit, so that
+        ``other``'s projections from that input come from them instead (a basal ganglia's
+        ``salience`` input fed by a salience population). Unmapped inputs become inputs
+        ``"<prefix>.<input>"``. Parameters are shared by name (one dopamine level for the
+        whole brain); their defaults must agree. ``area`` overrides the included populations'
+        area (default: ``prefix``). Unit dims are renamed ``"<prefix>_<dim>"`` (two included
+        basal ganglia of different sizes get ``dorsal_channel`` and ``ventral_channel``);
+        ``coords`` maps an original dim name to new unit labels.
+        """
+        coords = dict(coords or {})
+
+        def dim_of(spec):
+            return f"{prefix}_{spec.dim}"
+
+        def coords_of(spec):
+            return coords.get(spec.dim, spec.coords)
+
+        sources = dict(sources or {})
+        for name in sources:
+            if name not in other._inputs:
+                raise CircuitError(
+                    unknown_name_message(f"input of {other.name!r}", name, other._inputs)
+                )
+        for name, spec in other._parameters.items():
+            if name in self._parameters:
+                if self._parameters[name].default != spec.default:
+                    raise CircuitError(
+                        f"parameter {name!r} is {self._parameters[name].default} here but "
+                        f"{spec.default} in {other.name!r}"
+                    )
+            else:
+                self.add_parameter(name, spec.default, low=spec.low, high=spec.high, doc=spec.doc)
+        renamed = {}
+        for name, spec in other._inputs.items():
+            if name in sources:
+                renamed[name] = sources[name]
+                continue
+            renamed[name] = f"{prefix}.{name}"
+            self.add_input(renamed[name], spec.size, dim=dim_of(spec), coords=coords_of(spec))
+        for name, spec in other._populations.items():
+            renamed[name] = f"{prefix}.{name}"
+            self.add_population(
+                renamed[name],
+                other._population_objects[name],
+                area=area or prefix,
+                dim=dim_of(spec),
+                coords=coords_of(spec),
+            )
+        for p in other._projections.values():
+            own_name = p.name == f"{p.source}->{p.target}"
+            self.connect(
+                renamed[p.source],
+                renamed[p.target],
+                1.0,
+                other._weights[p.name] if p.pattern == "matrix" else p.pattern,
+                name=None if own_name else f"{prefix}.{p.name}",
+                modulation=dict(p.modulation),
+            )
+            if p.pattern != "matrix":
+                self._weights[self._last_projection] = other._weights[p.name]
         return self
 
     def set_population(self, name: str, population) -> Circuit:
@@ -390,12 +465,25 @@ class Circuit:
         if term.is_projection:
             if term.target in self._projections:
                 return "gain", (term.target,)
+            source, target = term.target.split("->")
+            suffixed = tuple(
+                n
+                for n, p in self._projections.items()
+                if p.source.endswith("." + source)
+                and p.target.endswith("." + target)
+                and p.source.rsplit(".", 1)[0] == p.target.rsplit(".", 1)[0]
+            )
+            if suffixed:  # "gpe->stn" cuts it in every included basal ganglia
+                return "gain", suffixed
             raise unknown_target(term, self._projections)
         if term.target in self._populations or term.target in self._inputs:
             return "gain", (term.target,)
         areas = self.areas
         if term.target in areas:
             return "gain", tuple(areas[term.target])
+        suffixed = tuple(n for n in self._populations if n.endswith("." + term.target))
+        if suffixed:  # "stn" lesions every included STN ("dorsal.stn", "ventral.stn")
+            return "gain", suffixed
         valid = list(self._populations) + list(self._inputs) + list(areas) + list(self._parameters)
         raise unknown_target(term, valid)
 

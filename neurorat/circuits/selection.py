@@ -75,7 +75,9 @@ def resting_level(source, *, until: float | None = None, dt: float = 0.001, dura
         return rest.drop_vars("phase", errors="ignore")
     from neurorat.simulate import simulate
 
-    ds = simulate(source, {}, dt, duration=duration, record=["gpi"])
+    # zero salience, given explicitly (older simulate() could not scan with no inputs at all)
+    zero = np.zeros(source.inputs["salience"].size, np.float32)
+    ds = simulate(source, {"salience": zero}, dt, duration=duration, record=["gpi"])
     return ds.gpi.isel(time=-1, drop=True).rename("resting_level")
 
 
