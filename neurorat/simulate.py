@@ -74,31 +74,18 @@ def simulate(
         stacked = [circuit.params(each, dt=dt, entries=entries) for each in lesions]
         params = stacked[0] if conditions is None else _stack(stacked)
 
-    step = circuit.compile(dt)
-
-    def run_chunk(p, state, x):
-        def body(s, xt):
-            xt = {k: v for k, v in xt.items() if k != "_step"}
-            s, out = step(p, s, xt)
-            return s, {k: out[k] for k in record}
-
-        return jax.lax.scan(body, state, x)
-
-    fn, state = run_chunk, None
+    fn = _runner(
+        circuit, dt, tuple(record), n_batch is not None, seeds is not None, conditions is not None
+    )
     keys = [jax.random.PRNGKey(s) for s in (seeds or [int(seed)])]
     init = jax.vmap(lambda k: circuit.initial_state(k))(jnp.stack(keys))
     if seeds is None:
         init = jax.tree.map(lambda a: a[0], init)
     if n_batch is not None:
-        fn = jax.vmap(fn, in_axes=(None, 0, 0))
         init = _broadcast(init, n_batch, axis=1 if seeds is not None else 0)
-    if seeds is not None:
-        fn = jax.vmap(fn, in_axes=(None, 0, None))
     if conditions is not None:
-        fn = jax.vmap(fn, in_axes=(0, 0, None))
         init = _broadcast(init, len(conditions), axis=0)
     state = init
-    fn = jax.jit(fn)
 
     time_axis = 1 if n_batch is not None else 0
     chunk = chunk_steps or (5000 if progress else n_steps)
@@ -152,6 +139,40 @@ def simulate(
         **provenance(),
     )
     return ds
+
+
+def _runner(circuit, dt, record, batched_inputs, batched_seeds, batched_conditions):
+    """The jitted chunk runner, cached on the circuit so repeated simulations reuse it."""
+    key = (
+        "simulate",
+        dt,
+        circuit._version,
+        record,
+        batched_inputs,
+        batched_seeds,
+        batched_conditions,
+    )
+    if key in circuit._compiled:
+        return circuit._compiled[key]
+    step = circuit.compile(dt)
+
+    def run_chunk(p, state, x):
+        def body(s, xt):
+            xt = {k: v for k, v in xt.items() if k != "_step"}
+            s, out = step(p, s, xt)
+            return s, {k: out[k] for k in record}
+
+        return jax.lax.scan(body, state, x)
+
+    fn = run_chunk
+    if batched_inputs:
+        fn = jax.vmap(fn, in_axes=(None, 0, 0))
+    if batched_seeds:
+        fn = jax.vmap(fn, in_axes=(None, 0, None))
+    if batched_conditions:
+        fn = jax.vmap(fn, in_axes=(0, 0, None))
+    circuit._compiled[key] = jax.jit(fn)
+    return circuit._compiled[key]
 
 
 def _prepare_inputs(circuit, inputs, dt, duration, batch_dim):
