@@ -1,0 +1,168 @@
+"""Hippocampus: a place-cell map with fixed capacity, drift correction, and distal place
+recognition (Koene et al., sec. 2.1).
+
+Spatial mapping: the parahippocampal place configuration is compared with every stored one
+(Gaussian tuning of width ``place_width``). If no stored configuration matches well
+(best match below ``recruit_threshold``) a new place cell is recruited in the next free slot,
+storing the configuration and the path-integration place estimate. If a good match exists
+(above ``match_threshold``) but its stored place differs from path integration by more than
+``drift_threshold`` metres, path integration is assumed to have drifted and is reset to the
+match's place.
+
+Distal place recognition: when the rat stands at a stimulus (it is straight ahead and near), the
+best-matching place cell stores that stimulus's landmark-relative code -- a place-stimulus
+association. Seen later from afar, a stimulus whose code roughly matches a stored one (tuning
+``view_width``, broad because only the gross landmark distribution -- both on the left, both on
+the right... -- stays the same from a distance) is recognised as the stimulus at that place. These
+matches feed the amygdala.
+
+The capacity is fixed (``capacity`` slots) so the whole layer is one static-shaped array and
+the brain step jits; unrecruited slots are silent.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from neurorat._pytree import pytree_dataclass, static
+
+
+@pytree_dataclass
+class HippocampalParams:
+    """Thresholds of the place-cell layer (documented defaults; the paper gives none).
+
+    place_width: tuning width of a place cell in configuration space (a ~0.25 m place field at
+        the default parahippocampal gains).
+    recruit_threshold: recruit a new cell when the best match is below this.
+    match_threshold: a match this good may correct path integration.
+    drift_threshold: metres between path integration and the matched place before correcting.
+    view_width: tuning width (in code units, ~rad) of distal stimulus recognition.
+    ahead: a stimulus within this angle (rad) of straight ahead ...
+    near_size: ... and at least this apparent size (rad) is the stimulus 'at' the place.
+    """
+
+    capacity: int = static(default=128)
+    place_width: float = 0.15
+    recruit_threshold: float = 0.45
+    match_threshold: float = 0.8
+    drift_threshold: float = 0.2
+    view_width: float = 0.6
+    ahead: float = 0.35
+    near_size: float = 1.2
+
+
+@pytree_dataclass
+class HippocampalState:
+    """Stored place cells: configuration (N, 4), place (N, 2) in the path-integration frame,
+    recruited flags (N,), the stimulus code (N, 4) associated with each place, and counters."""
+
+    configuration: jax.Array
+    place: jax.Array
+    recruited: jax.Array
+    stimulus_code: jax.Array
+    has_stimulus: jax.Array
+    recruited_at: jax.Array
+    corrections: jax.Array
+
+
+def empty_map(params: HippocampalParams) -> HippocampalState:
+    """No place cell recruited yet."""
+    n = params.capacity
+    return HippocampalState(
+        configuration=jnp.zeros((n, 4)),
+        place=jnp.zeros((n, 2)),
+        recruited=jnp.zeros(n, bool),
+        stimulus_code=jnp.zeros((n, 4)),
+        has_stimulus=jnp.zeros(n, bool),
+        recruited_at=jnp.full(n, -1, jnp.int32),
+        corrections=jnp.zeros((), jnp.int32),
+    )
+
+
+def place_match(params, state: HippocampalState, code: jax.Array, valid: jax.Array) -> jax.Array:
+    """Activity (N,) of every place cell: Gaussian match of the current configuration."""
+    d2 = jnp.sum((state.configuration - code[None, :]) ** 2, axis=-1)
+    activity = jnp.exp(-d2 / (2 * params.place_width**2))
+    return jnp.where(state.recruited & valid, activity, 0.0)
+
+
+def map_place(
+    params: HippocampalParams,
+    state: HippocampalState,
+    code: jax.Array,
+    valid: jax.Array,
+    activity: jax.Array,
+    output: jax.Array,
+    pi_position: jax.Array,
+    step: jax.Array,
+):
+    """One mapping step: recruit, or correct drifted path integration.
+
+    ``activity`` is the raw match (deciding recruitment); ``output`` is the place cells'
+    (possibly lesioned) output, the only thing downstream areas see: a silenced hippocampus
+    corrects nothing. Returns (state, corrected path-integration position, recruited?,
+    corrected?)."""
+    n_used = jnp.sum(state.recruited)
+    recruit = valid & (jnp.max(activity) < params.recruit_threshold) & (n_used < params.capacity)
+    slot = jnp.argmin(state.recruited)  # the first free slot
+    recruited = state.recruited.at[slot].set(state.recruited[slot] | recruit)
+    configuration = jnp.where(recruit, state.configuration.at[slot].set(code), state.configuration)
+    place = jnp.where(recruit, state.place.at[slot].set(pi_position), state.place)
+    recruited_at = jnp.where(recruit, state.recruited_at.at[slot].set(step), state.recruited_at)
+
+    best = jnp.argmax(output)
+    far = jnp.linalg.norm(state.place[best] - pi_position) > params.drift_threshold
+    correct = valid & (output[best] >= params.match_threshold) & far
+    position = jnp.where(correct, state.place[best], pi_position)
+    new = HippocampalState(
+        configuration=configuration,
+        place=place,
+        recruited=recruited,
+        stimulus_code=state.stimulus_code,
+        has_stimulus=state.has_stimulus,
+        recruited_at=recruited_at,
+        corrections=state.corrections + correct.astype(jnp.int32),
+    )
+    return new, position, recruit, correct
+
+
+def associate_stimulus(
+    params: HippocampalParams,
+    state: HippocampalState,
+    output: jax.Array,
+    codes: jax.Array,
+    code_valid: jax.Array,
+    stim,
+) -> HippocampalState:
+    """Store the landmark code of the panel straight ahead and near in the most active cell."""
+    panel = jnp.arange(codes.shape[0]) < 4
+    at = (
+        panel
+        & code_valid
+        & (jnp.abs(stim.direction) < params.ahead)
+        & (stim.size > params.near_size)
+    )
+    which = jnp.argmax(jnp.where(at, stim.size, -1.0))
+    cell = jnp.argmax(output)
+    store = jnp.any(at) & (output[cell] > params.match_threshold * 0.5)
+    code = jnp.where(store, state.stimulus_code.at[cell].set(codes[which]), state.stimulus_code)
+    has = jnp.where(store, state.has_stimulus.at[cell].set(True), state.has_stimulus)
+    return HippocampalState(
+        configuration=state.configuration,
+        place=state.place,
+        recruited=state.recruited,
+        stimulus_code=code,
+        has_stimulus=has,
+        recruited_at=state.recruited_at,
+        corrections=state.corrections,
+    )
+
+
+def distal_recognition(
+    params: HippocampalParams, state: HippocampalState, codes: jax.Array, code_valid: jax.Array
+) -> jax.Array:
+    """Match (n_stimuli, N) of each visible stimulus with each place's associated stimulus."""
+    d2 = jnp.sum((codes[:, None, :] - state.stimulus_code[None, :, :]) ** 2, axis=-1)
+    match = jnp.exp(-d2 / (2 * params.view_width**2))
+    return jnp.where(code_valid[:, None] & state.has_stimulus[None, :], match, 0.0)

@@ -1,0 +1,152 @@
+"""Motor processing: selected actions turned into left / right wheel speeds (Koene et al., 2.1).
+
+- Dorsal fixed action patterns from a look-up table: away from a wall on the right, on the left,
+  in front, and stay to consume food. (The paper's example: away from a wall on the left is a
+  weak backward motion of the left wheel and a strong backward motion of the right wheel.)
+- Orienting: every perceived stimulus direction is a potential movement command (turn towards
+  it, go forward the more the nearer it is to straight ahead); the ventral output inhibits the
+  commands outside the selected sector; the rest are summed weighted by visual salience.
+- No clean selection (none, or more than one action dis-inhibited): the wheels stop and a
+  restlessness level builds up; at its threshold the rat makes a random left or right turn with
+  some forward motion.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from neurorat._pytree import pytree_dataclass
+
+#: The dorsal basal ganglia's fixed action patterns (Koene et al., sec. 2.1), in channel order.
+FIXED_ACTIONS = ("avoid_right_wall", "avoid_left_wall", "avoid_front_wall", "consume")
+
+
+@pytree_dataclass
+class MotorParams:
+    """Wheel commands as fractions of the top wheel speed, and restlessness timing (s).
+
+    ``fap_table`` (4, 2): (left, right) wheel fractions of each fixed action pattern.
+    ``forward`` / ``turn_gain``: orienting speed (m/s) and turn rate (rad/s per rad of error).
+    ``restlessness_threshold``: seconds of indecision before a random turn of
+    ``restless_turn_duration`` seconds with wheels ``restless_turn`` (outer, inner fractions).
+    ``fap_duration``: once elicited, a fixed action pattern runs this long whatever the input
+    ("once elicited, the overall form of the pattern is uninfluenced by further external cues",
+    Koene et al. citing Tinbergen).
+    """
+
+    fap_table: jax.Array = None
+    forward: float = 0.25
+    turn_gain: float = 2.0
+    restlessness_threshold: float = 1.0
+    restless_turn_duration: float = 0.6
+    restless_turn: jax.Array = None
+    fap_duration: float = 0.4
+
+    def __init__(
+        self,
+        fap_table=None,
+        forward=0.25,
+        turn_gain=2.0,
+        restlessness_threshold=1.0,
+        restless_turn_duration=0.6,
+        restless_turn=None,
+        fap_duration=0.4,
+    ):
+        table = (
+            jnp.array([[-0.35, -0.05], [-0.05, -0.35], [-0.4, -0.1], [0.0, 0.0]])
+            if fap_table is None
+            else jnp.asarray(fap_table)
+        )
+        turn = jnp.array([0.4, -0.2]) if restless_turn is None else jnp.asarray(restless_turn)
+        for name, value in dict(
+            fap_table=table,
+            forward=forward,
+            turn_gain=turn_gain,
+            restlessness_threshold=restlessness_threshold,
+            restless_turn_duration=restless_turn_duration,
+            restless_turn=turn,
+            fap_duration=fap_duration,
+        ).items():
+            object.__setattr__(self, name, value)
+
+
+@pytree_dataclass
+class MotorState:
+    """Restlessness level (s of indecision), the random turn in progress (time left, sign) and
+    the fixed action pattern in progress (time left, which)."""
+
+    restlessness: jax.Array
+    turn_left: jax.Array
+    turn_sign: jax.Array
+    fap_left: jax.Array
+    fap: jax.Array
+
+
+def calm() -> MotorState:
+    """No restlessness, no turn or fixed action pattern under way."""
+    zero = jnp.zeros(())
+    return MotorState(zero, zero, jnp.ones(()), zero, jnp.zeros((), jnp.int32))
+
+
+def orienting_command(params: MotorParams, direction, salience, release, robot):
+    """Wheel speeds (2,) in rad/s from the potential movement commands of the stimuli (n,):
+    each turns towards its ``direction`` and goes forward the more the nearer it is to straight
+    ahead; ``release`` (n,) in [0, 1] is the ventral dis-inhibition of its sector; the released
+    commands are summed weighted by visual ``salience`` (differential drive of ``robot``)."""
+    weight = salience * release
+    speed = params.forward * jnp.maximum(jnp.cos(direction), 0.0) ** 2  # m/s
+    turn = params.turn_gain * direction  # rad/s
+    half = turn * robot.axle_length / 2
+    left = (speed - half) / robot.wheel_radius
+    right = (speed + half) / robot.wheel_radius
+    total = jnp.maximum(jnp.sum(weight), 1e-6)
+    command = jnp.stack([jnp.sum(weight * left), jnp.sum(weight * right)]) / total
+    return jnp.where(jnp.sum(weight) > 1e-6, command, 0.0)
+
+
+def act(
+    params: MotorParams,
+    state: MotorState,
+    dorsal_selected: jax.Array,
+    ventral_selected: jax.Array,
+    orienting: jax.Array,
+    dt: float,
+    key: jax.Array,
+    max_speed: float,
+):
+    """Wheel speeds (2,) in rad/s and the new motor state.
+
+    ``dorsal_selected`` (4,) and ``ventral_selected`` (8,) are boolean dis-inhibition masks;
+    ``orienting`` (2,) the orienting command (rad/s); table entries are fractions of
+    ``max_speed``. Returns (command, state, clean, mode) with mode
+    0 = fixed action pattern, 1 = orienting, 2 = stopped (indecision), 3 = random turn."""
+    n_selected = jnp.sum(dorsal_selected) + jnp.sum(ventral_selected)
+    clean = n_selected == 1
+    running = state.fap_left > 0
+    elicited = clean & jnp.any(dorsal_selected) & ~running
+    which = jnp.where(elicited, jnp.argmax(dorsal_selected), state.fap)
+    fap_left = jnp.where(elicited, params.fap_duration, jnp.maximum(state.fap_left - dt, 0.0))
+    dorsal = elicited | running
+    ventral = clean & jnp.any(ventral_selected) & ~dorsal
+    fap = max_speed * params.fap_table[which]
+
+    turning = state.turn_left > 0
+    restlessness = jnp.where(clean | turning, 0.0, state.restlessness + dt)
+    start = restlessness >= params.restlessness_threshold
+    sign = jnp.where(start, jnp.where(jax.random.bernoulli(key), 1.0, -1.0), state.turn_sign)
+    turn_left = jnp.where(
+        start, params.restless_turn_duration, jnp.maximum(state.turn_left - dt, 0)
+    )
+    restlessness = jnp.where(start, 0.0, restlessness)
+    outer, inner = params.restless_turn[0], params.restless_turn[1]
+    random_turn = max_speed * jnp.where(
+        sign > 0, jnp.stack([inner, outer]), jnp.stack([outer, inner])
+    )
+    turning = turn_left > 0
+
+    command = jnp.where(
+        dorsal, fap, jnp.where(turning, random_turn, jnp.where(ventral, orienting, 0.0))
+    )
+    mode = jnp.where(dorsal, 0, jnp.where(turning, 3, jnp.where(ventral, 1, 2)))
+    return command, MotorState(restlessness, turn_left, sign, fap_left, which), clean, mode

@@ -1,0 +1,316 @@
+"""The differentially rewarded plus-maze task in closed loop (Koene et al., sec. 4 and 5).
+
+Three stages, 10,250 control steps in all:
+
+1. pre-training test (3000 steps): all lights lit; no reward (the amygdala holds only the
+   pre-conditioned light value); the rat explores in an order set by its starting orientation
+   while the hippocampus maps the maze; when every light is off and the rat is back on the centre
+   sensor, all are lit again (a new trial);
+2. training (3500 steps): guided trials -- only the light of the arm to visit next is lit, in
+   descending order of reward; touching its end wall delivers the arm's reward; on return to the
+   centre the next arm is lit; the amygdala learns place values;
+3. recall (3750 steps): all lights lit, each turned off when visited (and rewarded); relit as in
+   pre-training.
+
+The arm-to-reward mapping (7, 5, 3, 1) is permuted per seed, so a descending recall order cannot
+come from the start orientation or a geometric bias. The whole run -- environment step, sensors,
+brain, wheels, protocol -- is one ``jax.lax.scan`` (run in chunks for a progress bar), and
+vmaps over seeds and lesions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from neurorat._pytree import pytree_dataclass
+from neurorat.agent import BrainConfig, RatBrain
+from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
+from neurorat.lesion import Lesion
+from neurorat.recording import json_attr, provenance
+
+STAGES = ("pretraining", "training", "recall")
+REWARDS = (7.0, 5.0, 3.0, 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlusMazeProtocol:
+    """Stage lengths in control steps (the paper's 3000, 3500, 3750) and whether pre-training
+    visits are rewarded (no: pre-training is the untrained control)."""
+
+    pretraining: int = 3000
+    training: int = 3500
+    recall: int = 3750
+    pretraining_rewards: bool = False
+
+    @property
+    def total(self) -> int:
+        return self.pretraining + self.training + self.recall
+
+    @property
+    def boundaries(self) -> tuple[int, int]:
+        """First step of training and of recall."""
+        return self.pretraining, self.pretraining + self.training
+
+    def stage_of(self, step: np.ndarray) -> np.ndarray:
+        """Stage index (0, 1, 2) of each 0-based step."""
+        a, b = self.boundaries
+        return (np.asarray(step) >= a).astype(int) + (np.asarray(step) >= b).astype(int)
+
+
+@pytree_dataclass
+class ProtocolState:
+    """The true arm-to-reward mapping (4,) and the index of the next guided arm."""
+
+    arm_reward: jax.Array
+    guide: jax.Array
+
+
+def maze_for_brain() -> Maze:
+    """The maze of the replication: arms 0.40 m wide (room for the 0.12 m robot and its whiskers
+    to turn), a centre lamp 0.16 m across, and whisker-range touches -- a touch of the end wall's panel counts when the
+    bumper is within 4 cm of it (whisker contact), before the collision reflex backs off."""
+    return Maze(arm_width=0.40, panel_width=0.25, touch_margin=0.04, beacon_radius=0.08)
+
+
+class PlusMazeExperiment:
+    """The rat, its brain and the plus-maze protocol, compiled once.
+
+    ``run(seed, lesion)`` gives one recording; ``run_batch(seeds, lesions)`` vmaps over both.
+    """
+
+    def __init__(
+        self,
+        physics: str = "kinematic",
+        protocol: PlusMazeProtocol = PlusMazeProtocol(),
+        config: BrainConfig | None = None,
+        maze: Maze | None = None,
+        **module_params,
+    ):
+        config = BrainConfig() if config is None else config
+        self.protocol = protocol
+        self.physics = physics
+        self.env = PlusMaze(
+            physics,
+            maze or maze_for_brain(),
+            rewards=REWARDS,
+            control_dt=config.control_dt,
+            shuffle_rewards=True,
+        )
+        self.brain = RatBrain(config, robot=self.env.maze.robot, **module_params)
+        self._compiled = {}
+
+    # ------------------------------------------------------------------ closed loop
+    def initial(self, seed):
+        """Environment, brain and protocol state for ``seed`` (start orientation, reward
+        mapping, noise)."""
+        k_env, k_brain = jax.random.split(jax.random.PRNGKey(seed))
+        env_state = self.env.reset(k_env)
+        mapping = env_state.info["task"].arm_reward
+        if not self.protocol.pretraining_rewards:
+            env_state = set_arm_rewards(env_state, jnp.zeros(4))
+        protocol = ProtocolState(mapping, jnp.zeros((), jnp.int32))
+        return env_state, self.brain.initial_state(k_brain), protocol
+
+    def _loop_step(self, params, carry, k, full: bool):
+        env_state, brain_state, pstate = carry
+        brain_state, wheels, record = self.brain.step(params, brain_state, env_state.obs)
+        env_state = self.env.step(env_state, wheels)
+        env_state, pstate = self._protocol(env_state, pstate, k)
+        task = env_state.info["task"]
+        behaviour = {
+            "x": env_state.metrics["x"],
+            "y": env_state.metrics["y"],
+            "yaw": env_state.metrics["yaw"],
+            "lit": task.lit,
+            "touching": task.touching,
+            "reward": env_state.reward,
+            "centre_entered": task.centre_entered,
+            "arm_reward": pstate.arm_reward,
+            "wheels": record["wheels"],
+            "mode": record["mode"],
+            "clean_selection": record["clean_selection"],
+            "closely_fought": record["closely_fought"],
+            "landmark_occluded": record["landmark_occluded"],
+            "recruited": record["recruited"],
+            "corrected": record["corrected"],
+        }
+        if full:
+            inputs = self.brain.circuit.inputs  # the populations they drive are recorded
+            behaviour |= {k: v for k, v in record.items() if k not in behaviour and k not in inputs}
+        return (env_state, brain_state, pstate), behaviour
+
+    def _protocol(self, env_state, pstate, k):
+        """Lights and rewards after step ``k`` (0-based).
+
+        A stage starts with every light off, so the rat returns to the lit centre; its first
+        trial begins when the rat enters the centre: all lights lit (pre-training, recall), or the
+        next guided arm's light (training, in descending order of reward). A trial ends when no
+        light is left and the rat is back on the centre sensor, which starts the next trial.
+        """
+        train_start, recall_start = self.protocol.boundaries
+        nxt = k + 1
+        task = env_state.info["task"]
+        stage = (nxt >= train_start).astype(jnp.int32) + (nxt >= recall_start)
+        stage_start = (nxt == train_start) | (nxt == recall_start)
+        back = task.centre_entered & ~jnp.any(task.lit) & ~stage_start
+        guide = jnp.where(nxt == train_start, -1, pstate.guide)
+        guide = jnp.where(back & (stage == 1), (guide + 1) % 4, guide)
+        guided = jax.nn.one_hot(jnp.argsort(-pstate.arm_reward)[guide], 4) > 0
+        lit = jnp.where(stage_start, jnp.zeros(4, bool), task.lit)
+        lit = jnp.where(back, jnp.where(stage == 1, guided, jnp.ones(4, bool)), lit)
+        env_state = set_lights(env_state, lit)
+        rewards = jnp.where(nxt >= train_start, pstate.arm_reward, task.arm_reward)
+        env_state = set_arm_rewards(env_state, rewards)
+        return env_state, ProtocolState(pstate.arm_reward, guide)
+
+    def _runner(self, full: bool, batched: bool):
+        key = (full, batched)
+        if key not in self._compiled:
+
+            def chunk(params, carry, ks):
+                return jax.lax.scan(lambda c, k: self._loop_step(params, c, k, full), carry, ks)
+
+            fn = chunk
+            if batched:  # over lesions (params) and seeds (carry): one flat batch axis
+                fn = jax.vmap(chunk, in_axes=(0, 0, None))
+            self._compiled[key] = jax.jit(fn)
+        return self._compiled[key]
+
+    def run(
+        self,
+        seed: int = 0,
+        lesion=None,
+        *,
+        full: bool = True,
+        progress: bool = False,
+        chunk_steps: int = 1025,
+    ) -> xr.Dataset:
+        """One rat: the recording of the whole protocol (see :func:`to_dataset`)."""
+        lesion = Lesion.parse(lesion)
+        params = self.brain.params(lesion)
+        carry = self.initial(seed)
+        records, final = self._scan(self._runner(full, False), params, carry, chunk_steps, progress)
+        records |= self._final_records(final)
+        return self.to_dataset(records, seeds=[seed], lesions=[lesion], batched=False)
+
+    def run_batch(
+        self, seeds, lesions, *, full: bool = False, progress: bool = False, chunk_steps: int = 1025
+    ) -> xr.Dataset:
+        """Every (lesion, seed) pair as one vmapped batch; dims ``condition``, ``seed``."""
+        lesions = [Lesion.parse(x) for x in lesions]
+        seeds = [int(s) for s in seeds]
+        entries = self.brain.lesion_entries(lesions)
+        pairs = [(lesion, s) for lesion in lesions for s in seeds]
+        params = _stack([self.brain.params(lesion, entries=entries) for lesion, _ in pairs])
+        carry = _stack([self.initial(s) for _, s in pairs])
+        records, final = self._scan(self._runner(full, True), params, carry, chunk_steps, progress)
+        records |= self._final_records(final)
+        return self.to_dataset(records, seeds=seeds, lesions=lesions, batched=True)
+
+    def _scan(self, fn, params, carry, chunk_steps, progress):
+        total = self.protocol.total
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=total, desc="plus maze", unit="step")
+        pieces = []
+        for begin in range(0, total, chunk_steps):
+            ks = jnp.arange(begin, min(begin + chunk_steps, total), dtype=jnp.int32)
+            carry, rec = fn(params, carry, ks)
+            pieces.append(jax.tree.map(np.asarray, rec))
+            if bar is not None:
+                stage = STAGES[int(self.protocol.stage_of(int(ks[-1])))]
+                bar.set_postfix_str(stage)
+                bar.update(len(ks))
+        if bar is not None:
+            bar.close()
+        axis = 1 if np.ndim(pieces[0]["x"]) == 2 else 0
+        records = {k: np.concatenate([p[k] for p in pieces], axis=axis) for k in pieces[0]}
+        return records, carry
+
+    @staticmethod
+    def _final_records(carry) -> dict:
+        """What the brain holds at the end: the place map and its values (dim ``cell``)."""
+        _, brain, _ = carry
+        return {
+            "place_recruited_at": np.asarray(brain.hippocampus.recruited_at),
+            "place_estimate": np.asarray(brain.hippocampus.place),
+            "place_value": np.asarray(brain.amygdala.place_value),
+            "place_has_stimulus": np.asarray(brain.hippocampus.has_stimulus),
+        }
+
+    # ------------------------------------------------------------------ recordings
+    def to_dataset(self, records, seeds, lesions, batched: bool) -> xr.Dataset:
+        """Stacked step records -> Dataset with dims (condition?, seed?, time, ...)."""
+        circuit = self.brain.circuit
+        specs = circuit.populations
+        dims_of = {name: spec.dim for name, spec in specs.items()}
+        coords_of = {spec.dim: spec.coords for spec in specs.values() if spec.coords}
+        lead = ("condition", "seed") if batched else ()
+        extra = {
+            "wheels": ("wheel",),
+            "lit": ("arm",),
+            "touching": ("arm",),
+            "arm_reward": ("arm",),
+            "dorsal_selected": ("dorsal_channel",),
+            "ventral_selected": ("sector",),
+            "pi_position": ("xy",),
+        }
+        final = {
+            "place_recruited_at": ("cell",),
+            "place_estimate": ("cell", "xy"),
+            "place_value": ("cell",),
+            "place_has_stimulus": ("cell",),
+        }
+        data = {}
+        for name, values in records.items():
+            if batched:
+                values = values.reshape(len(lesions), len(seeds), *values.shape[1:])
+            if name in final:
+                dims = final[name]
+            elif name in dims_of:
+                dims = ("time", dims_of[name])
+            else:
+                dims = ("time", *extra.get(name, ()))
+            data[name] = ((*lead, *dims), values)
+        n = self.protocol.total
+        dt = self.env.control_dt
+        step = np.arange(n)
+        coords = {
+            "time": ("time", (step + 1) * dt, {"units": "s"}),
+            "step": ("time", step),
+            "stage": ("time", np.array(STAGES)[self.protocol.stage_of(step)]),
+            "arm": ["east", "north", "west", "south"],
+            "wheel": ["left", "right"],
+            "xy": ["x", "y"],
+        }
+        for dim, labels in coords_of.items():
+            if any(dim in d[0] for d in data.values()):
+                coords[dim] = list(labels)
+        if "ventral_selected" in data:
+            coords["sector"] = list(coords_of.get("sector", range(8)))
+        if batched:
+            coords["condition"] = [str(x) for x in lesions]
+            coords["seed"] = seeds
+        ds = xr.Dataset(data, coords=coords)
+        ds.attrs.update(
+            dt=dt,
+            physics=self.physics,
+            lesion=str(lesions[0]) if not batched else json_attr([str(x) for x in lesions]),
+            seed=int(seeds[0]) if not batched else json_attr(seeds),
+            protocol=json_attr(dataclasses.asdict(self.protocol)),
+            brain=json_attr(dataclasses.asdict(self.brain.config)),
+            mode_labels=json_attr(["fixed_action", "orienting", "stopped", "random_turn"]),
+            **provenance(),
+        )
+        return ds
+
+
+def _stack(trees):
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
