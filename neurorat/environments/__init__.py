@@ -1,0 +1,57 @@
+"""The plus maze: geometry, Brax and kinematic physics, rat sensors and task logic.
+
+Public API::
+
+    Maze, Robot, Landmark               the one description of maze and robot geometry
+    PlusMaze(physics="brax" | "kinematic", maze=Maze(), rewards=(7, 5, 3, 1), control_dt=0.05)
+    Observation, Vision, TaskState      pytrees in ``State.obs`` and ``State.info["task"]``
+    set_lights, set_arm_rewards, lights, phase_step     pure functions for protocols
+    rollout, tour, steer                scripted / open-loop runs
+    plot_maze                           top-view figure
+"""
+
+from neurorat.environments.kinematic import KinematicState
+from neurorat.environments.maze import ARM_NAMES, Landmark, Maze, Robot, wall_segments
+from neurorat.environments.observation import Observation
+from neurorat.environments.plus_maze import DEFAULT_REWARDS, PHYSICS, PlusMaze
+from neurorat.environments.rollout import rollout
+from neurorat.environments.scripted import steer, tour
+from neurorat.environments.task import (
+    TaskState,
+    lights,
+    phase_step,
+    set_arm_rewards,
+    set_lights,
+)
+from neurorat.environments.vision import Vision
+
+
+def plot_maze(*args, **kwargs):
+    """Top-view figure of the maze; see `neurorat.environments.plot.plot_maze`."""
+    from neurorat.environments.plot import plot_maze as _plot_maze  # matplotlib only when used
+
+    return _plot_maze(*args, **kwargs)
+
+
+__all__ = [
+    "ARM_NAMES",
+    "DEFAULT_REWARDS",
+    "KinematicState",
+    "Landmark",
+    "Maze",
+    "Observation",
+    "PHYSICS",
+    "PlusMaze",
+    "Robot",
+    "TaskState",
+    "Vision",
+    "lights",
+    "phase_step",
+    "plot_maze",
+    "rollout",
+    "set_arm_rewards",
+    "set_lights",
+    "steer",
+    "tour",
+    "wall_segments",
+]
