@@ -16,8 +16,8 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	touch $@
 
 run: $(VENV)/.installed
-	$(BIN)/neurorat selection --out $(OUT)/selection
-	@echo "make run: outputs written to $(OUT)/selection (selection.nc, selection.png)"
+	$(BIN)/neurorat run plus-maze --physics brax --seed 0 --out $(OUT)/plus-maze
+	@echo "make run: the plus-maze replication is in $(OUT)/plus-maze (recording.nc, metrics.json, place_map.png, trajectory_*.png, selection.png)"
 
 test: $(VENV)/.installed
 	$(BIN)/ruff check .
@@ -31,6 +31,7 @@ lint: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_basal_ganglia.py
+	$(BIN)/python benchmarks/bench_environment.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

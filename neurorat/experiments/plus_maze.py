@@ -34,6 +34,7 @@ from neurorat.lesion import Lesion
 from neurorat.recording import json_attr, provenance
 
 STAGES = ("pretraining", "training", "recall")
+MIN_LANES = 2
 REWARDS = (7.0, 5.0, 3.0, 1.0)
 
 
@@ -168,18 +169,44 @@ class PlusMazeExperiment:
         env_state = set_arm_rewards(env_state, rewards)
         return env_state, ProtocolState(pstate.arm_reward, guide)
 
-    def _runner(self, full: bool, batched: bool):
-        key = (full, batched)
-        if key not in self._compiled:
+    def _runner(self, full: bool):
+        if full not in self._compiled:
 
             def chunk(params, carry, ks):
                 return jax.lax.scan(lambda c, k: self._loop_step(params, c, k, full), carry, ks)
 
-            fn = chunk
-            if batched:  # over lesions (params) and seeds (carry): one flat batch axis
-                fn = jax.vmap(chunk, in_axes=(0, 0, None))
-            self._compiled[key] = jax.jit(fn)
-        return self._compiled[key]
+            # one flat batch axis over (lesion, seed) pairs: params and carry both batched
+            self._compiled[full] = jax.jit(jax.vmap(chunk, in_axes=(0, 0, None)))
+        return self._compiled[full]
+
+    def run_pairs(
+        self,
+        pairs,
+        *,
+        full: bool = False,
+        progress: bool = False,
+        chunk_steps: int = 1025,
+        entries: int | None = None,
+    ) -> dict:
+        """Run (lesion, seed) ``pairs`` as one vmapped batch; step records and the final place
+        map as numpy arrays with a leading pair axis.
+
+        The batch always has at least ``MIN_LANES`` lanes (padded with copies), because XLA
+        compiles a batch of one differently: with two or more lanes every run gives bit-identical
+        results whatever else is in its batch, so a study equals its runs done alone.
+        """
+        pairs = [(Lesion.parse(lesion), int(seed)) for lesion, seed in pairs]
+        if not pairs:
+            raise ValueError("no (lesion, seed) pairs to run")
+        n = len(pairs)
+        padded = pairs + [pairs[-1]] * max(0, MIN_LANES - n)
+        if entries is None:
+            entries = self.brain.lesion_entries([lesion for lesion, _ in padded])
+        params = _stack([self.brain.params(lesion, entries=entries) for lesion, _ in padded])
+        carry = _stack([self.initial(seed) for _, seed in padded])
+        records, final = self._scan(self._runner(full), params, carry, chunk_steps, progress)
+        records |= self._final_records(final)
+        return {k: v[:n] for k, v in records.items()}
 
     def run(
         self,
@@ -190,12 +217,12 @@ class PlusMazeExperiment:
         progress: bool = False,
         chunk_steps: int = 1025,
     ) -> xr.Dataset:
-        """One rat: the recording of the whole protocol (see :func:`to_dataset`)."""
+        """One rat: the recording of the whole protocol (dims ``time``, ...)."""
         lesion = Lesion.parse(lesion)
-        params = self.brain.params(lesion)
-        carry = self.initial(seed)
-        records, final = self._scan(self._runner(full, False), params, carry, chunk_steps, progress)
-        records |= self._final_records(final)
+        records = self.run_pairs(
+            [(lesion, seed)], full=full, progress=progress, chunk_steps=chunk_steps
+        )
+        records = {k: v[0] for k, v in records.items()}
         return self.to_dataset(records, seeds=[seed], lesions=[lesion], batched=False)
 
     def run_batch(
@@ -204,12 +231,8 @@ class PlusMazeExperiment:
         """Every (lesion, seed) pair as one vmapped batch; dims ``condition``, ``seed``."""
         lesions = [Lesion.parse(x) for x in lesions]
         seeds = [int(s) for s in seeds]
-        entries = self.brain.lesion_entries(lesions)
         pairs = [(lesion, s) for lesion in lesions for s in seeds]
-        params = _stack([self.brain.params(lesion, entries=entries) for lesion, _ in pairs])
-        carry = _stack([self.initial(s) for _, s in pairs])
-        records, final = self._scan(self._runner(full, True), params, carry, chunk_steps, progress)
-        records |= self._final_records(final)
+        records = self.run_pairs(pairs, full=full, progress=progress, chunk_steps=chunk_steps)
         return self.to_dataset(records, seeds=seeds, lesions=lesions, batched=True)
 
     def _scan(self, fn, params, carry, chunk_steps, progress):
@@ -230,8 +253,7 @@ class PlusMazeExperiment:
                 bar.update(len(ks))
         if bar is not None:
             bar.close()
-        axis = 1 if np.ndim(pieces[0]["x"]) == 2 else 0
-        records = {k: np.concatenate([p[k] for p in pieces], axis=axis) for k in pieces[0]}
+        records = {k: np.concatenate([p[k] for p in pieces], axis=1) for k in pieces[0]}
         return records, carry
 
     @staticmethod
