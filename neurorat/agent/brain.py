@@ -74,14 +74,16 @@ class BrainConfig:
 
     control_dt: seconds per control step (the environment's); substeps: circuit steps per
     control step (the basal ganglia integrate at control_dt / substeps); capacity: place-cell
-    slots; override_gain: gain of the high-gain dorsal copy into the ventral basal ganglia;
+    slots; override_gain / override_threshold: slope and threshold of the high-gain copy of the
+    dorsal input into the ventral basal ganglia's override channel;
     variant / dopamine: the basal ganglia model (both are GPR 2001 in the paper).
     """
 
     control_dt: float = 0.05
     substeps: int = 5
     capacity: int = 128
-    override_gain: float = 8.0
+    override_gain: float = 10.0
+    override_threshold: float = 0.1
     variant: str = "gpr2001"
     dopamine: float = 0.2
 
@@ -133,11 +135,20 @@ def brain_circuit(config: BrainConfig = BrainConfig()) -> Circuit:
     to_sectors = np.vstack([np.eye(sensory.N_SECTORS), np.zeros((1, sensory.N_SECTORS))])
     c.connect("vision", "ventral_salience", pattern=to_sectors)
     c.connect("amygdala", "ventral_salience", pattern=to_sectors)
-    # The high-gain copy of the dorsal input (a sum; the Ramp saturates it, so any one strong
-    # dorsal input alone gives gain x that input) on the ventral override channel.
-    override = np.zeros((len(ORIENTING), 4))
+    # The high-gain copy of the dorsal input on the ventral override channel: a unit summing the
+    # dorsal saliences through a steep ramp (slope `override_gain`) from `override_threshold`,
+    # saturating at c = 0.2, about where the dorsal basal ganglia (4 channels) begin to select
+    # (c ~ 0.22), so collision and feeding override navigation as the dorsal side takes over.
+    c.add_population(
+        "dorsal_copy",
+        LeakyIntegrator(1, tau=0.005, output=Ramp(config.override_threshold, config.override_gain)),
+        area="ventral_basal_ganglia",
+        dim="copy_unit",
+    )
+    c.connect("dorsal_salience", "dorsal_copy", 1.0, "all_to_all")
+    override = np.zeros((len(ORIENTING), 1))
     override[-1] = 1.0
-    c.connect("dorsal_salience", "ventral_salience", config.override_gain, pattern=override)
+    c.connect("dorsal_copy", "ventral_salience", pattern=override)
     dorsal = basal_ganglia(4, dopamine=config.dopamine, variant=config.variant)
     ventral = basal_ganglia(len(ORIENTING), dopamine=config.dopamine, variant=config.variant)
     c.include(

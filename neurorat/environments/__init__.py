@@ -10,7 +10,15 @@ Public API::
     plot_maze                           top-view figure
 """
 
-from neurorat.environments.kinematic import KinematicState
+import contextlib
+import io
+
+# MuJoCo's MJX prints "Failed to import warp" on import when its optional GPU backend (NVIDIA
+# Warp) is absent; it is not used here, so keep that off the command line's output.
+with contextlib.redirect_stdout(io.StringIO()):
+    import brax.envs.base  # noqa: F401
+
+from neurorat.environments.kinematic import KinematicState  # noqa: E402
 from neurorat.environments.maze import ARM_NAMES, Landmark, Maze, Robot, wall_segments
 from neurorat.environments.observation import Observation
 from neurorat.environments.plus_maze import DEFAULT_REWARDS, PHYSICS, PlusMaze
