@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
 
-.PHONY: run test quick lint bench clean
+.PHONY: run test quick lint bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,13 @@ lint: $(VENV)/.installed
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_basal_ganglia.py
 	$(BIN)/python benchmarks/bench_environment.py
+
+docs: $(VENV)/.installed
+	$(BIN)/neurorat describe --circuit rat --out docs/images/rat_brain.png > /dev/null
+	$(BIN)/neurorat describe --circuit rat --lesion amygdala --lesion ventral.stn=0.5 \
+		--out docs/images/rat_brain_lesioned.png > /dev/null
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -d site
+	@echo "make docs: site written to site/ (open site/index.html)"
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

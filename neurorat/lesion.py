@@ -145,11 +145,13 @@ class Lesion:
 
 
 def _split_terms(spec: str) -> list[str]:
-    # '+' joins terms, but a '+' inside a number (1e+3, =+0.5) does not.
+    """Split at '+', except a '+' that is a sign inside a number (``=+0.5``, ``1e+3``)."""
     parts, current = [], ""
     for i, ch in enumerate(spec):
         prev = spec[i - 1] if i else ""
-        if ch == "+" and prev not in "eE=@:" and current.strip():
+        before = spec[i - 2] if i > 1 else ""
+        exponent = prev in "eE" and (before.isdigit() or before == ".")
+        if ch == "+" and prev not in "=@:" and not exponent and current.strip():
             parts.append(current)
             current = ""
         else:

@@ -134,11 +134,18 @@ class TestParsing:
             ("stn=0.5 + gpe->gpi", "stn=0.5+gpe->gpi"),
             ("sham", "sham"),
             ("intact", "sham"),
+            ("gpe+stn", "gpe+stn"),
+            ("vision->ventral_salience+dorsal.stn=0.5", "vision->ventral_salience+dorsal.stn=0.5"),
+            ("stn=1e-1+gpe", "stn=0.1+gpe"),
         ],
     )
     def test_round_trip(self, spec, canonical):
         assert str(Lesion.parse(spec)) == canonical
         assert Lesion.parse(str(Lesion.parse(spec))) == Lesion.parse(spec)
+
+    def test_exponent_sign_is_not_a_separator(self):
+        (term,) = Lesion.parse("stn=1e+0").terms
+        assert term.value == 1.0
 
     def test_combine(self):
         assert Lesion.parse("a") + "b=0.5" == Lesion.parse("a+b=0.5")
@@ -184,3 +191,12 @@ class TestValidation:
         t = ds.time.values
         assert np.all(ds.a.values[(t >= 0.1 - 1e-9) & (t < 0.2 - 1e-9)] == 0)
         assert np.any(ds.a.values[t > 0.2 + 1e-9] > 0)
+
+
+def test_a_projection_with_its_own_name_can_be_lesioned():
+    c = chain()
+    c.connect("a", "c", 0.5, name="shortcut")
+    intact = nr.simulate(c, DRIVE, dt=0.001, duration=0.2)
+    cut = nr.simulate(c, DRIVE, dt=0.001, duration=0.2, lesion="shortcut")
+    assert np.all(cut.c.values[-1] < intact.c.values[-1])
+    np.testing.assert_array_equal(cut.a.values, intact.a.values)

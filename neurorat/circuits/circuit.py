@@ -411,6 +411,14 @@ class Circuit:
         print(text, file=file)
         return text
 
+    def plot(self, ax=None, lesion=None, **kwargs):
+        """Draw the circuit graph (areas as boxes, excitatory arrows, inhibitory bars, lesioned
+        parts greyed out); see :func:`neurorat.circuits.diagram.plot_circuit`. Returns
+        ``(fig, ax)``."""
+        from neurorat.circuits.diagram import plot_circuit
+
+        return plot_circuit(self, ax=ax, lesion=lesion, **kwargs)
+
     def to_dict(self) -> dict:
         """A JSON-able description of the structure and default parameters (for provenance)."""
         return {
@@ -477,6 +485,8 @@ class Circuit:
                 return "gain", suffixed
             raise unknown_target(term, self._projections)
         if term.target in self._populations or term.target in self._inputs:
+            return "gain", (term.target,)
+        if term.target in self._projections:  # a projection given its own name
             return "gain", (term.target,)
         areas = self.areas
         if term.target in areas:

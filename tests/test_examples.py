@@ -1,0 +1,58 @@
+"""The scripts in examples/ run with small sizes and write what they say they write."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run_example(name: str, out: Path, timeout: float = 240) -> str:
+    """Run ``examples/<name>`` with ``--small`` in a subprocess; returns its stdout."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    result = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), "--small", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
+
+
+def test_custom_circuit(tmp_path):
+    stdout = run_example("custom_circuit.py", tmp_path)
+    assert "Circuit 'mini basal ganglia'" in stdout
+    ds = xr.open_dataset(tmp_path / "custom_circuit.nc")
+    assert list(ds.condition.values) == ["sham", "stn", "striatum=0.5", "striatum->striatum"]
+    ahead = ds.gpi.sel(channel="ahead").isel(time=-1)
+    assert float(ahead.sel(condition="striatum=0.5")) > float(ahead.sel(condition="sham"))
+    for figure in ("gpi.png", "circuit.png"):
+        assert (tmp_path / figure).stat().st_size > 10_000
+
+
+def test_basal_ganglia_lesion_sweep(tmp_path):
+    stdout = run_example("basal_ganglia_lesion_sweep.py", tmp_path)
+    assert (tmp_path / "efficiency.png").stat().st_size > 10_000
+    rows = [line.split() for line in stdout.splitlines() if "efficiency c1" in line]
+    assert len(rows) == 8  # 4 STN gains + 4 dopamine levels
+    # with no dopamine (and 0.3 s phases) nothing is selected; with the most, channel 2 is
+    no_da = next(r for r in rows if r[0] == "dopamine=0")
+    full_da = next(r for r in rows if r[0] == "dopamine=1")
+    assert float(no_da[-1]) < float(full_da[-1])
+
+
+@pytest.mark.slow
+def test_plus_maze_lesion_study(tmp_path):
+    stdout = run_example("plus_maze_lesion_study.py", tmp_path)
+    assert "3 groups x 2 rats" in stdout
+    ds = xr.open_dataset(tmp_path / "study.nc")
+    assert dict(ds.sizes)["condition"] == 3 and dict(ds.sizes)["seed"] == 2
+    assert (tmp_path / "study.png").stat().st_size > 5_000
