@@ -27,7 +27,7 @@ quick: $(VENV)/.installed
 	$(BIN)/python -m pytest -m 'not slow' -x -q
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+	$(BIN)/ruff check . && $(BIN)/ruff format --check neurorat tests benchmarks examples
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_basal_ganglia.py

@@ -10,6 +10,7 @@ from neurorat.circuits import Circuit, CircuitError
 from neurorat.lesion import Lesion, LesionError
 from neurorat.recording import load, save
 from neurorat.simulate import simulate
+from neurorat.studies import study
 
 enable_compilation_cache()
 
@@ -22,4 +23,5 @@ __all__ = [
     "load",
     "save",
     "simulate",
+    "study",
 ]

@@ -34,12 +34,20 @@ def save(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
     os.close(fd)
     try:
         dataset.to_netcdf(tmp)
+        _readable(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
     return path
+
+
+def _readable(path) -> None:
+    """mkstemp creates files 0600; give the result the usual permissions (0666 less umask)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def load(path: str | os.PathLike) -> xr.Dataset:
@@ -69,6 +77,7 @@ def write_json(value, path: str | os.PathLike) -> Path:
     try:
         with os.fdopen(fd, "w") as handle:
             json.dump(value, handle, indent=2, default=_to_builtin)
+        _readable(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

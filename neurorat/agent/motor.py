@@ -37,7 +37,7 @@ class MotorParams:
 
     fap_table: jax.Array = None
     forward: float = 0.25
-    turn_gain: float = 2.0
+    turn_gain: float = 4.0
     restlessness_threshold: float = 1.0
     restless_turn_duration: float = 0.6
     restless_turn: jax.Array = None
@@ -47,7 +47,7 @@ class MotorParams:
         self,
         fap_table=None,
         forward=0.25,
-        turn_gain=2.0,
+        turn_gain=4.0,
         restlessness_threshold=1.0,
         restless_turn_duration=0.6,
         restless_turn=None,

@@ -494,8 +494,9 @@ class Circuit:
         suffixed = tuple(n for n in self._populations if n.endswith("." + term.target))
         if suffixed:  # "stn" lesions every included STN ("dorsal.stn", "ventral.stn")
             return "gain", suffixed
-        valid = list(self._populations) + list(self._inputs) + list(areas) + list(self._parameters)
-        raise unknown_target(term, valid)
+        short = {n.rsplit(".", 1)[1] for n in self._populations if "." in n}
+        valid = {*self._populations, *self._inputs, *areas, *self._parameters, *short}
+        raise unknown_target(term, sorted(valid))
 
     def lesion_table(self, lesion=None, dt: float | None = None, entries: int | None = None):
         """The ``(n_targets, K, 3)`` gain table and parameter overrides for ``lesion``."""

@@ -1,0 +1,94 @@
+"""Benchmark: a 4-condition x 16-seed plus-maze lesion study (kinematic physics) as vmapped
+batches, against the same 64 runs done one at a time in the same process.
+
+Run with ``python benchmarks/bench_study.py [--steps-per-stage N] [--batch-size 16]``. The full
+protocol is 10,250 control steps per run; ``--steps-per-stage N`` uses N steps in each of the
+three stages for a quicker measurement. Prints, for both ways, the wall time (compile included),
+the steady-state time (first batch / first run, which carries the compile, left out) and
+rat-steps/s (one rat advanced by one control step), and the speed-up of the study.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+CONDITIONS = {"sham": "sham", "amygdala": "amygdala", "hippocampus": "hippocampus",
+              "stn=0.5": "stn=0.5"}  # fmt: skip
+
+
+def main() -> None:
+    """Parse the options, run both ways, print the comparison."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps-per-stage", type=int, default=None,
+                        help="control steps per stage (default: the paper's 3000/3500/3750)")  # fmt: skip
+    parser.add_argument("--seeds", type=int, default=16)
+    parser.add_argument("--batch-size", type=int, default=16)
+    args = parser.parse_args()
+
+    from neurorat.experiments.plus_maze import PlusMazeProtocol
+    from neurorat.studies import core, study
+    from neurorat.studies.protocols import _plus_maze_experiment
+
+    if args.steps_per_stage:
+        options = dict.fromkeys(("pretraining", "training", "recall"), args.steps_per_stage)
+    else:
+        options = {}
+    protocol = PlusMazeProtocol(**options)
+    steps = protocol.total
+    n_runs = len(CONDITIONS) * args.seeds
+    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs; "
+          f"{len(CONDITIONS)} conditions x {args.seeds} seeds = {n_runs} runs of {steps} "
+          f"control steps (kinematic)")  # fmt: skip
+
+    batch_times = []
+    real = core._run_batch
+
+    def timed(*a, **k):
+        t0 = time.perf_counter()
+        out = real(*a, **k)
+        batch_times.append(time.perf_counter() - t0)
+        return out
+
+    core._run_batch = timed
+    t0 = time.perf_counter()
+    study("plus_maze", CONDITIONS, args.seeds, batch_size=args.batch_size, progress=False,
+          protocol_options=options)  # fmt: skip
+    t_study = time.perf_counter() - t0
+    core._run_batch = real
+    lanes = min(args.batch_size, n_runs)
+    steady = sum(batch_times[1:])
+    steady_runs = (len(batch_times) - 1) * lanes
+
+    exp = _plus_maze_experiment("kinematic", tuple(sorted(
+        {**options, **{k: v for k, v in vars(protocol).items() if k not in options}}.items())))  # fmt: skip
+    run_times = []
+    t0 = time.perf_counter()
+    for lesion in CONDITIONS.values():
+        for seed in range(args.seeds):
+            t1 = time.perf_counter()
+            exp.run(seed, lesion, full=False)
+            run_times.append(time.perf_counter() - t1)
+    t_seq = time.perf_counter() - t0
+    seq_steady = sum(run_times[1:])
+
+    total = n_runs * steps
+    print(f"study ({len(batch_times)} batches of {lanes}):  {t_study:8.1f} s  "
+          f"{total / t_study:10.0f} rat-steps/s")  # fmt: skip
+    if steady_runs:
+        print(f"  steady state (batches 2..):     {steady:8.1f} s  "
+              f"{steady_runs * steps / steady:10.0f} rat-steps/s")  # fmt: skip
+    print(
+        f"{n_runs} sequential single runs:      {t_seq:8.1f} s  {total / t_seq:10.0f} rat-steps/s"
+    )
+    print(f"  steady state (runs 2..):        {seq_steady:8.1f} s  "
+          f"{(n_runs - 1) * steps / seq_steady:10.0f} rat-steps/s")  # fmt: skip
+    print(f"speed-up of the study: {t_seq / t_study:.1f}x overall"
+          + (f", {(steady_runs * steps / steady) / ((n_runs - 1) * steps / seq_steady):.1f}x "
+             "steady state" if steady_runs else ""))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,333 @@
+"""``neurorat plot RECORDING.nc --kind ... --out FILE.png``: figures of a saved recording.
+
+Kinds:
+
+* ``rate-maps``: occupancy-normalised, smoothed rate maps of ``place_cells`` over the true
+  position ``x``, ``y`` (recruited cells only), with the maze's walls drawn over them;
+* ``heatmap``: any population as unit x time (default ``place_cells``, recruited cells only);
+* ``raster``: a spiking population's ``<name>_spikes`` (written by ``neurorat.simulate`` for LIF
+  populations);
+* ``peth``: a population around task events: ``reward`` (``reward > 0``), ``light-off`` (an
+  arm's light going from lit to off) or ``centre`` (``centre_entered``);
+* ``selection``: GPi output per channel over time with the selected channel marked: the
+  ventral (default) or ``--population dorsal`` basal ganglia of a plus-maze recording, or
+  ``gpi`` of a ``neurorat selection`` recording.
+
+A recording with ``condition`` / ``seed`` dims (a study run with ``--record``, or a batched
+recording) is reduced to one run with ``--condition`` and ``--seed`` (default: the first).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import click
+
+KINDS = ("rate-maps", "heatmap", "raster", "peth", "selection")
+EVENTS = ("reward", "light-off", "centre")
+
+
+@click.command("plot")
+@click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--kind", type=click.Choice(KINDS), required=True, help="What to draw.")
+@click.option("--population", default=None, help="Population (variable) to draw.")
+@click.option(
+    "--event",
+    type=click.Choice(EVENTS),
+    default="reward",
+    show_default=True,
+    help="Task event of the PETH.",
+)
+@click.option(
+    "--window",
+    nargs=2,
+    type=float,
+    default=(-1.0, 2.0),
+    show_default=True,
+    help="PETH window around each event, seconds.",
+)
+@click.option("--time", "time_range", nargs=2, type=float, default=None,
+              help="Only this time range, seconds (START STOP).")  # fmt: skip
+@click.option("--max-units", default=16, show_default=True, type=click.IntRange(min=1),
+              help="At most this many cells in rate maps.")  # fmt: skip
+@click.option("--condition", default=None, help="Condition of a study recording.")
+@click.option("--seed", default=None, type=int, help="Seed of a study recording.")
+@click.option(
+    "--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="PNG to write."
+)
+@click.pass_context
+def plot(ctx, recording, kind, population, event, window, time_range, max_units, condition, seed,
+         out):  # fmt: skip
+    """Plot a recording (RECORDING.nc from `neurorat run`, `neurorat selection`, or a study run
+    with --record): rate maps, heat map, raster, PETH or basal ganglia selection."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from neurorat.recording import load
+
+    try:
+        ds = load(recording)
+    except Exception as error:
+        raise click.BadParameter(
+            f"cannot read {recording}: {error}", param_hint="RECORDING"
+        ) from None
+    ds = _one_run(ds, condition, seed)
+    if time_range is not None:
+        if not time_range[0] < time_range[1]:
+            raise click.BadParameter("START must be before STOP", param_hint="'--time'")
+        if "time" not in ds.dims:
+            raise click.UsageError(f"{recording} has no time dim")
+        ds = ds.sel(time=slice(*time_range))
+        if ds.sizes["time"] < 2:
+            raise click.BadParameter("fewer than 2 samples in that range", param_hint="'--time'")
+    draw = {
+        "rate-maps": _rate_maps,
+        "heatmap": _heatmap,
+        "raster": _raster,
+        "peth": _peth,
+        "selection": _selection,
+    }[kind]
+    fig = draw(ds, population, event=event, window=tuple(window), max_units=max_units)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        os.replace(tmp, out)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    click.echo(f"wrote {out}")
+
+
+# ------------------------------------------------------------------------------ helpers
+def _one_run(ds, condition, seed):
+    """Reduce a study / batched recording to one run and drop the ``rec_`` prefix."""
+    rec = [str(v) for v in ds.data_vars if str(v).startswith("rec_")]
+    if rec:
+        ds = ds[rec].rename({v: v[len("rec_") :] for v in rec})
+    for dim, value, option in (("condition", condition, "--condition"), ("seed", seed, "--seed")):
+        if dim in ds.dims:
+            labels = [v.item() for v in ds[dim].values] if dim in ds.coords else None
+            if value is None:
+                ds = ds.isel({dim: 0})
+            elif labels is not None and value in labels:
+                ds = ds.isel({dim: labels.index(value)})
+            else:
+                from neurorat._names import unknown_name_message
+
+                raise click.BadParameter(
+                    unknown_name_message(dim, str(value), [str(v) for v in labels or []]),
+                    param_hint=f"'{option}'",
+                )
+        elif value is not None:
+            raise click.BadParameter(f"the recording has no {dim!r} dim", param_hint=f"'{option}'")
+    return ds
+
+
+def _timed(ds):
+    return [str(v) for v, da in ds.data_vars.items() if "time" in da.dims]
+
+
+def _resolve(ds, name, default, what="population", among=None):
+    """A variable name: ``name`` exactly, or as the suffix of one (``gpi`` -> ``ventral.gpi``
+    when unique), else a usage error naming the nearest valid name."""
+    from neurorat._names import unknown_name_message
+
+    valid = among if among is not None else _timed(ds)
+    if name is None:
+        for candidate in default:
+            if candidate in valid:
+                return candidate
+        if not valid:
+            raise click.UsageError(f"the recording has no {what} to plot")
+        return valid[0]
+    if name in valid:
+        return name
+    suffixed = [v for v in valid if v.endswith("." + name)]
+    if len(suffixed) == 1:
+        return suffixed[0]
+    raise click.BadParameter(unknown_name_message(what, name, valid), param_hint="'--population'")
+
+
+def _recruited(ds, da):
+    """Place cells that were recruited (``place_recruited_at >= 0``), else active units."""
+    import numpy as np
+
+    unit = [d for d in da.dims if d != "time"]
+    if not unit:
+        return da
+    unit = unit[0]
+    if unit == "cell" and "place_recruited_at" in ds and ds.place_recruited_at.dims == ("cell",):
+        keep = np.flatnonzero(ds.place_recruited_at.values >= 0)
+    else:
+        keep = np.flatnonzero(np.nan_to_num(np.abs(da.values)).max(axis=da.dims.index("time")) > 0)
+    if keep.size == 0:
+        raise click.UsageError(f"no unit of {da.name!r} was ever active")
+    return da.isel({unit: keep}).assign_coords({unit: keep})
+
+
+def _rate_maps(ds, population, *, max_units, **_):
+    from neurorat.analysis import rate_map
+    from neurorat.plots import rate_maps
+
+    if "x" not in ds or "y" not in ds:
+        raise click.UsageError("rate maps need the true position 'x', 'y' (a plus-maze recording)")
+    name = _resolve(ds, population, ["place_cells"])
+    da = ds[name]
+    if da.ndim != 2:
+        raise click.UsageError(f"{name!r} has dims {da.dims}; rate maps need (time, cell)")
+    da = _recruited(ds, da)
+    unit = [d for d in da.dims if d != "time"][0]
+    da = da.isel({unit: slice(0, max_units)})
+    maps = rate_map(da, ds.x, ds.y, bin_size=0.05, sigma=1.0, unit_dim=unit)
+    fig, _ = rate_maps(maps, maze=_maze_walls())
+    fig.suptitle(f"{name}: occupancy-normalised rate maps ({maps.sizes[unit]} cells)")
+    return fig
+
+
+def _maze_walls():
+    """The replication's maze walls as polylines (metres), or None if unavailable."""
+    try:
+        import numpy as np
+
+        from neurorat.environments.maze import wall_segments
+        from neurorat.experiments.plus_maze import maze_for_brain
+
+        return [np.array([a, b], float)[:, :2] for a, b in wall_segments(maze_for_brain())]
+    except Exception:  # an outline is decoration; never fail the plot for it
+        return None
+
+
+def _heatmap(ds, population, **_):
+    from neurorat.plots import heatmap
+
+    name = _resolve(ds, population, ["place_cells", "gpi", "ventral.gpi"])
+    da = ds[name]
+    if da.ndim > 2:
+        raise click.UsageError(f"{name!r} has dims {da.dims}; a heat map needs (time, unit)")
+    if name == "place_cells":
+        da = _recruited(ds, da)
+    fig, ax = heatmap(da)
+    ax.set_title(name)
+    return fig
+
+
+def _raster(ds, population, **_):
+    from neurorat.plots import raster
+
+    spiking = [v for v in _timed(ds) if v.endswith("_spikes")]
+    if not spiking:
+        raise click.UsageError(
+            "the recording has no spiking population (no '<name>_spikes' variable; "
+            "neurorat.simulate writes one for each LIF population). Variables with a time dim: "
+            + ", ".join(_timed(ds))
+        )
+    if population is not None and not population.endswith("_spikes"):
+        population = population + "_spikes"
+    name = _resolve(ds, population, spiking, "spiking population", among=spiking)
+    fig, ax = raster(ds[name])
+    ax.set_title(name)
+    return fig
+
+
+def _event_mask(ds, event):
+    import numpy as np
+    import xarray as xr
+
+    if event == "reward":
+        need = "reward"
+    elif event == "light-off":
+        need = "lit"
+    else:
+        need = "centre_entered"
+    if need not in ds:
+        raise click.UsageError(f"the recording has no {need!r} variable for --event {event}")
+    values = ds[need]
+    if event == "reward":
+        mask = (values > 0).values
+        mask = mask.any(axis=tuple(range(1, mask.ndim))) if mask.ndim > 1 else mask
+    elif event == "light-off":
+        lit = values.values.astype(bool).reshape(values.sizes["time"], -1)
+        prev = np.vstack([lit[:1], lit[:-1]])
+        mask = (prev & ~lit).any(axis=1)
+    else:
+        mask = values.values.astype(bool)
+    return xr.DataArray(mask, dims=("time",), coords={"time": ds.time.values})
+
+
+def _peth(ds, population, *, event, window, **_):
+    from neurorat.analysis import events_from_mask, peth
+    from neurorat.plots import peth as plot_peth
+
+    name = _resolve(ds, population, ["amygdala", "place_cells", "gpi"])
+    if not window[0] < window[1]:
+        raise click.BadParameter("START must be before STOP", param_hint="'--window'")
+    events = events_from_mask(_event_mask(ds, event))
+    if events.size == 0:
+        raise click.UsageError(f"no {event} event in the recording")
+    da = ds[name]
+    if name == "place_cells":
+        da = _recruited(ds, da)
+    result = peth(da, events, window=window)
+    fig, ax = plot_peth(result, label=event)
+    ax.set_title(f"{name} around {event} ({events.size} events)")
+    return fig
+
+
+def _selection(ds, population, **_):
+    import json
+
+    import numpy as np
+    import xarray as xr
+
+    from neurorat.plots import selection
+
+    gpis = [v for v in _timed(ds) if v == "gpi" or v.endswith(".gpi")]
+    if not gpis:
+        raise click.UsageError(
+            "the recording has no GPi output ('gpi', 'ventral.gpi' or 'dorsal.gpi')"
+        )
+    choice = population
+    if choice in ("ventral", "dorsal"):
+        choice = f"{choice}.gpi"
+    name = _resolve(ds, choice, ["ventral.gpi", "gpi", "dorsal.gpi"], "GPi output", among=gpis)
+    gpi = ds[name]
+    channel = [d for d in gpi.dims if d != "time"][0]
+    selected, phases = None, None
+    side = name.split(".")[0] if "." in name else None
+    if side is not None and f"{side}_selected" in ds:
+        sel = ds[f"{side}_selected"]
+        sel_dim = [d for d in sel.dims if d != "time"][0]
+        labels = [str(v) for v in sel[sel_dim].values] if sel_dim in sel.coords else []
+        channels = [str(v) for v in gpi[channel].values] if channel in gpi.coords else []
+        mask = np.zeros(gpi.shape, bool)
+        values = sel.transpose("time", sel_dim).values.astype(bool)
+        for k, label in enumerate(channels):
+            if label in labels:
+                mask[:, k] = values[:, labels.index(label)]
+        selected = xr.DataArray(mask, dims=("time", channel), coords={"time": gpi.time.values})
+    elif "phase" in gpi.coords:
+        from neurorat.circuits.selection import selected as hard_selected
+
+        winner = hard_selected(gpi.rename({channel: "channel"}) if channel != "channel" else gpi)
+        labels = list(gpi[channel].values)
+        index = [labels.index(w) if w in labels else -1 for w in winner.values.tolist()]
+        selected = xr.DataArray(np.asarray(index), dims=("time",))
+        names = json.loads(ds.attrs["phases"]) if "phases" in ds.attrs else None
+        phase = np.asarray(gpi.phase.values)
+        t = np.asarray(gpi.time.values, float)
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        phases = []
+        for p in np.unique(phase):
+            idx = np.flatnonzero(phase == p)
+            label = names[int(p) - 1] if names and 0 < int(p) <= len(names) else str(p)
+            phases.append((t[idx[0]] - dt, t[idx[-1]], label))
+    fig, ax = selection(gpi, selected, phases, channel_dim=channel)
+    ax.set_title(f"{name}: basal ganglia output, selected channel marked above", pad=24)
+    return fig

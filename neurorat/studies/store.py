@@ -1,0 +1,206 @@
+"""The on-disk layout of a study: a manifest, one NetCDF file per finished batch, the result.
+
+::
+
+    DIR/manifest.json        the study's configuration (protocol, parameters, physics, record,
+                             conditions as lesion strings, seeds); written before the first batch
+    DIR/batches/batch-00000.nc ...   one file per finished batch (dim ``run``), atomic
+    DIR/study.nc             the assembled result (dims ``condition``, ``seed``), atomic
+
+Every file is written to a temporary name in the same folder and renamed into place, so a crash
+(or a kill) leaves either the whole file or none of it; a stale ``.*.tmp`` file of a killed
+process is removed when the study is resumed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from neurorat.recording import load, save, write_json
+from neurorat.studies.protocols import StudyError
+
+FORMAT = "neurorat-study/1"
+MANIFEST = "manifest.json"
+BATCHES = "batches"
+RESULT = "study.nc"
+FIXED = ("format", "protocol", "physics", "parameters", "record")
+"""Manifest entries that must match exactly for a study to be resumed in the same folder."""
+
+
+def lesion_key(lesion) -> str:
+    """An exact, hashable identity of a lesion (its terms with full-precision numbers)."""
+    return json.dumps([[t.target, t.value, t.start, t.stop, t.unit] for t in lesion.terms])
+
+
+def read_manifest(out: Path) -> dict | None:
+    """The manifest of the study in ``out``, or None when there is none."""
+    path = Path(out) / MANIFEST
+    if not path.exists():
+        if (Path(out) / BATCHES).is_dir() and any((Path(out) / BATCHES).glob("*.nc")):
+            raise StudyError(
+                f"{out} has batch files but no {MANIFEST}: it is not a study folder this "
+                "version can resume; use a new output folder"
+            )
+        return None
+    try:
+        with open(path) as handle:
+            manifest = json.load(handle)
+    except (OSError, ValueError) as error:
+        raise StudyError(f"cannot read {path}: {error}") from None
+    if manifest.get("format") != FORMAT:
+        raise StudyError(
+            f"{path} is not a neurorat study manifest (format {manifest.get('format')!r}, "
+            f"expected {FORMAT!r}); use a new output folder"
+        )
+    return manifest
+
+
+def _normal(value):
+    return json.loads(json.dumps(value, sort_keys=True))
+
+
+def _differences(old, new, where=""):
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for key in sorted(set(old) | set(new)):
+            sub = f"{where}.{key}" if where else str(key)
+            if key not in old:
+                out.append(f"{sub} (new: {new[key]!r})")
+            elif key not in new:
+                out.append(f"{sub} (was {old[key]!r}, now absent)")
+            else:
+                out.extend(_differences(old[key], new[key], sub))
+        return out
+    return [] if old == new else [f"{where}: {old!r} -> {new!r}"]
+
+
+def merge_manifest(existing: dict | None, new: dict, out: Path) -> dict:
+    """The manifest after adding ``new``'s conditions and seeds to ``existing``; raises
+    :class:`StudyError` when the protocol, its parameters, the physics or ``record`` differ, or
+    when a condition name is reused for a different lesion."""
+    new = _normal(new)
+    if existing is None:
+        return new
+    existing = _normal(existing)
+    diffs = []
+    for key in FIXED:
+        diffs.extend(_differences(existing.get(key), new.get(key), key))
+    if diffs:
+        raise StudyError(
+            f"{out} holds a different study ({Path(out) / MANIFEST}); refusing to mix results. "
+            "Changed: " + "; ".join(diffs) + ". Use a new output folder (or delete this one to "
+            "start over)."
+        )
+    conditions = dict(existing["conditions"])
+    for name, entry in new["conditions"].items():
+        old = conditions.get(name)
+        if old is not None and old["key"] != entry["key"]:
+            raise StudyError(
+                f"condition {name!r} was {old['lesion']!r} in {Path(out) / MANIFEST} and is now "
+                f"{entry['lesion']!r}; give the new condition another name, or use a new output "
+                "folder"
+            )
+        conditions[name] = entry
+    seeds = list(existing["seeds"]) + [s for s in new["seeds"] if s not in existing["seeds"]]
+    return {**existing, "conditions": conditions, "seeds": seeds}
+
+
+def write_manifest(out: Path, manifest: dict) -> Path:
+    """Write the manifest atomically."""
+    return write_json(manifest, Path(out) / MANIFEST)
+
+
+def remove_stale_temporaries(out: Path) -> list[Path]:
+    """Delete temp files a killed process left in ``out`` and ``out/batches``."""
+    removed = []
+    for folder in (Path(out), Path(out) / BATCHES):
+        if folder.is_dir():
+            for path in folder.glob(".*.tmp"):
+                path.unlink(missing_ok=True)
+                removed.append(path)
+    return removed
+
+
+def batch_files(out: Path) -> list[Path]:
+    """Finished batch files, in the order they were written."""
+    folder = Path(out) / BATCHES
+    return sorted(folder.glob("batch-*.nc")) if folder.is_dir() else []
+
+
+def batch_dataset(pairs, results, metric_names) -> xr.Dataset:
+    """One batch's runs as a Dataset over ``run``: coords ``lesion_key``, ``lesion``, ``seed``;
+    one variable per metric; per-run arrays; recordings (``rec_*``) when present."""
+    data = {}
+    for name in metric_names:
+        data[name] = ("run", np.asarray([r["metrics"][name] for r in results]))
+    for name, (dims, _) in results[0]["extra"].items():
+        data[name] = (("run", *dims), np.stack([r["extra"][name][1] for r in results]))
+    coords = {
+        "lesion_key": ("run", [lesion_key(lesion) for lesion, _ in pairs]),
+        "lesion": ("run", [str(lesion) for lesion, _ in pairs]),
+        "seed": ("run", [int(seed) for _, seed in pairs]),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    recordings = [r["recording"] for r in results]
+    if recordings[0] is not None:
+        rec = xr.concat(recordings, dim="run", coords="minimal", compat="override")
+        ds = xr.merge([ds, rec], combine_attrs="drop_conflicts")
+    return ds
+
+
+def write_batch(out: Path, ds: xr.Dataset) -> Path:
+    """Write a finished batch atomically as the next ``batches/batch-NNNNN.nc``."""
+    folder = Path(out) / BATCHES
+    folder.mkdir(parents=True, exist_ok=True)
+    existing = [int(p.stem.split("-")[1]) for p in batch_files(out)]
+    index = max(existing, default=-1) + 1
+    return save(ds, folder / f"batch-{index:05d}.nc")
+
+
+def read_batches(out: Path) -> dict:
+    """Every finished run in ``out``: ``(lesion_key, seed) -> (batch Dataset, run index)``."""
+    runs = {}
+    for path in batch_files(out):
+        try:
+            ds = load(path)
+        except Exception as error:  # a damaged file names itself
+            raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
+                             "runs") from None  # fmt: skip
+        for i, (key, seed) in enumerate(zip(ds.lesion_key.values, ds.seed.values, strict=True)):
+            runs.setdefault((str(key), int(seed)), (ds, i))
+    return runs
+
+
+def done_keys(out: Path) -> set:
+    """``(lesion_key, seed)`` of the finished runs in ``out`` (reads only the coordinates)."""
+    keys = set()
+    for path in batch_files(out):
+        try:
+            with xr.open_dataset(path) as ds:
+                keys.update(
+                    (str(k), int(s))
+                    for k, s in zip(ds.lesion_key.values, ds.seed.values, strict=True)
+                )
+        except Exception as error:
+            raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
+                             "runs") from None  # fmt: skip
+    return keys
+
+
+def result_path(out: Path) -> Path:
+    """Where the assembled study is written."""
+    return Path(out) / RESULT
+
+
+def ensure_folder(out: Path) -> Path:
+    """Create ``out`` (and parents)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise StudyError(f"cannot write to {out}")
+    return out

@@ -1,0 +1,111 @@
+"""`neurorat plot`: every kind on small plus-maze, selection and spiking recordings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import neurorat as nr
+from neurorat.cli import main
+from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+from neurorat.experiments.selection import standard_experiment
+from neurorat.populations import LIF, LeakyIntegrator
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("recordings")
+    protocol = PlusMazeProtocol(pretraining=300, training=300, recall=300)
+    maze = PlusMazeExperiment("kinematic", protocol=protocol).run(0, full=True)
+    nr.save(maze, folder / "maze.nc")
+    nr.save(standard_experiment(phase_duration=0.3), folder / "selection.nc")
+    circuit = nr.Circuit("spiking")
+    circuit.add_input("drive", 3)
+    circuit.add_population("lif", LIF(3, rate_gain=0.01))
+    circuit.add_population("rate", LeakyIntegrator(3))
+    circuit.connect("drive", "lif", weight=1.0)
+    circuit.connect("lif", "rate", weight=1.0)
+    spikes = nr.simulate(circuit, {"drive": [2.0, 3.0, 4.0]}, dt=0.0005, duration=0.3)
+    nr.save(spikes, folder / "spikes.nc")
+    return folder, maze
+
+
+def plot(*args):
+    return CliRunner().invoke(main, ["plot", *map(str, args)], catch_exceptions=False)
+
+
+@pytest.mark.parametrize(
+    "kind, extra",
+    [
+        ("rate-maps", []),
+        ("heatmap", []),
+        ("heatmap", ["--population", "ventral.gpi", "--time", "5", "20"]),
+        ("peth", ["--event", "light-off", "--population", "vision"]),
+        ("peth", ["--event", "centre"]),
+        ("selection", []),
+        ("selection", ["--population", "dorsal"]),
+    ],
+)
+def test_plus_maze_kinds(recordings, tmp_path, kind, extra):
+    folder, _ = recordings
+    out = tmp_path / "fig.png"
+    result = plot(folder / "maze.nc", "--kind", kind, *extra, "--out", out)
+    assert result.exit_code == 0, result.output
+    assert out.stat().st_size > 10_000 and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_rate_maps_show_only_recruited_cells(recordings):
+    _, maze = recordings
+    assert 0 < int((maze.place_recruited_at >= 0).sum()) < maze.sizes["cell"]
+
+
+def test_peth_around_reward_needs_an_event(recordings, tmp_path):
+    folder, maze = recordings
+    result = plot(folder / "maze.nc", "--kind", "peth", "--event", "reward", "--out",
+                  tmp_path / "p.png")  # fmt: skip
+    if float(maze.reward.max()) > 0:
+        assert result.exit_code == 0, result.output
+    else:
+        assert result.exit_code == 2 and "no reward event" in result.output
+
+
+def test_selection_recording_and_raster(recordings, tmp_path):
+    folder, _ = recordings
+    sel = plot(folder / "selection.nc", "--kind", "selection", "--out", tmp_path / "s.png")
+    assert sel.exit_code == 0, sel.output
+    heat = plot(folder / "selection.nc", "--kind", "heatmap", "--population", "stn", "--out",
+                tmp_path / "h.png")  # fmt: skip
+    assert heat.exit_code == 0, heat.output
+    ras = plot(folder / "spikes.nc", "--kind", "raster", "--population", "lif", "--out",
+               tmp_path / "r.png")  # fmt: skip
+    assert ras.exit_code == 0, ras.output
+    assert (tmp_path / "r.png").stat().st_size > 5_000
+
+
+def test_errors_name_what_exists(recordings, tmp_path):
+    folder, _ = recordings
+    out = tmp_path / "x.png"
+    bad = plot(folder / "maze.nc", "--kind", "heatmap", "--population", "amygdla", "--out", out)
+    assert bad.exit_code == 2 and "did you mean 'amygdala'" in bad.output
+    none = plot(folder / "maze.nc", "--kind", "raster", "--out", out)
+    assert none.exit_code == 2 and "no spiking population" in none.output
+    assert "place_cells" in none.output  # the variables that do exist are listed
+    wrong = plot(folder / "spikes.nc", "--kind", "raster", "--population", "rate", "--out", out)
+    assert wrong.exit_code == 2 and "lif_spikes" in wrong.output
+    maps = plot(folder / "selection.nc", "--kind", "rate-maps", "--out", out)
+    assert maps.exit_code == 2 and "'x', 'y'" in maps.output
+    assert not out.exists()
+
+
+def test_study_recording_selects_one_run(tmp_path):
+    ds = nr.study("selection", ["sham", "stn"], 2, record=True, progress=False,
+                  protocol_options={"phase_duration": 0.2})  # fmt: skip
+    nr.save(ds, tmp_path / "study.nc")
+    result = plot(tmp_path / "study.nc", "--kind", "selection", "--condition", "stn", "--seed",
+                  "1", "--out", tmp_path / "s.png")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    bad = plot(tmp_path / "study.nc", "--kind", "selection", "--condition", "stm", "--out",
+               tmp_path / "t.png")  # fmt: skip
+    assert bad.exit_code == 2 and "did you mean 'stn'" in bad.output
+    assert np.isfinite(ds.rec_gpi.values).all()
