@@ -10,7 +10,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import jax
+# XLA logs a spurious "machine type doesn't match" error for every program it loads from the
+# persistent cache (it compares tuning flags such as +prefer-no-gather with the host's CPU
+# features). Quiet XLA's C++ logging unless the user asked for it; Python-level errors are
+# unaffected. Set TF_CPP_MIN_LOG_LEVEL=0 to see XLA's logs again.
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import jax  # noqa: E402
 
 
 def enable_compilation_cache() -> Path | None:

@@ -119,7 +119,8 @@ class PlusMazeExperiment:
 
     def _loop_step(self, params, carry, k, full: bool):
         env_state, brain_state, pstate = carry
-        brain_state, wheels, record = self.brain.step(params, brain_state, env_state.obs)
+        obs = env_state.obs  # what the brain senses at this step
+        brain_state, wheels, record = self.brain.step(params, brain_state, obs)
         env_state = self.env.step(env_state, wheels)
         env_state, pstate = self._protocol(env_state, pstate, k)
         task = env_state.info["task"]
@@ -143,6 +144,18 @@ class PlusMazeExperiment:
         if full:
             inputs = self.brain.circuit.inputs  # the populations they drive are recorded
             behaviour |= {k: v for k, v in record.items() if k not in behaviour and k not in inputs}
+            behaviour |= {
+                "sensor_whiskers": obs.whiskers,
+                "sensor_odometry": obs.odometry,
+                "sensor_gyro": obs.gyro,
+                "sensor_battery": obs.battery,
+                "sensor_centre_floor": obs.centre_floor,
+                "sensor_landmark_direction": obs.vision.landmark_direction,
+                "sensor_landmark_visible": obs.vision.landmark_visible,
+                "sensor_panel_direction": obs.vision.panel_direction,
+                "sensor_panel_size": obs.vision.panel_size,
+                "sensor_panel_lit": obs.vision.panel_lit,
+            }
         return (env_state, brain_state, pstate), behaviour
 
     def _protocol(self, env_state, pstate, k):
@@ -283,6 +296,13 @@ class PlusMazeExperiment:
             "dorsal_selected": ("dorsal_channel",),
             "ventral_selected": ("sector",),
             "pi_position": ("xy",),
+            "sensor_whiskers": ("whisker",),
+            "sensor_odometry": ("wheel",),
+            "sensor_landmark_direction": ("landmark",),
+            "sensor_landmark_visible": ("landmark",),
+            "sensor_panel_direction": ("panel_slot",),
+            "sensor_panel_size": ("panel_slot",),
+            "sensor_panel_lit": ("panel_slot",),
         }
         final = {
             "place_recruited_at": ("cell",),
@@ -311,6 +331,7 @@ class PlusMazeExperiment:
             "arm": ["east", "north", "west", "south"],
             "wheel": ["left", "right"],
             "xy": ["x", "y"],
+            "landmark": [lm.name for lm in self.env.maze.landmarks],
         }
         for dim, labels in coords_of.items():
             if any(dim in d[0] for d in data.values()):
