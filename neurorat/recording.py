@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
+
+from neurorat._atomic import atomic_path
 
 
 def provenance() -> dict:
@@ -28,26 +29,9 @@ def provenance() -> dict:
 def save(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``dataset`` to NetCDF atomically (temp file in the same folder, then rename), so a
     crash never leaves a half-written file under ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         dataset.to_netcdf(tmp)
-        _readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return path
-
-
-def _readable(path) -> None:
-    """mkstemp creates files 0600; give the result the usual permissions (0666 less umask)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
+    return Path(path)
 
 
 def load(path: str | os.PathLike) -> xr.Dataset:
@@ -71,16 +55,6 @@ def _to_builtin(value):
 
 def write_json(value, path: str | os.PathLike) -> Path:
     """Write ``value`` as indented JSON atomically (temp file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(value, handle, indent=2, default=_to_builtin)
-        _readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return path
+    with atomic_path(path) as tmp, open(tmp, "w") as handle:
+        json.dump(value, handle, indent=2, default=_to_builtin)
+    return Path(path)

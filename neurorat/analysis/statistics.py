@@ -23,13 +23,14 @@ from __future__ import annotations
 import csv
 import math
 import os
-import tempfile
 import warnings
 from typing import NamedTuple
 
 import numpy as np
 import scipy.stats
 import xarray as xr
+
+from neurorat._atomic import atomic_path
 
 from ._validation import closest
 
@@ -383,21 +384,11 @@ def summary_to_csv(summary: xr.Dataset, path) -> str:
     """
     path = os.fspath(path)
     rows = list(_rows(summary))
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".csv")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(CSV_COLUMNS)
-            for row in rows:
-                w.writerow([_fmt(v) for v in row])
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(CSV_COLUMNS)
+        for row in rows:
+            w.writerow([_fmt(v) for v in row])
     return path
 
 

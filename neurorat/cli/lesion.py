@@ -9,11 +9,11 @@ estimated and printed, the batches run with a progress bar, each finished batch 
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import click
+
+from neurorat._atomic import atomic_path
 
 KEY_PANELS_PER_ROW = 3
 
@@ -147,13 +147,9 @@ def _figure(ds, plan, path: Path, resamples: int) -> Path:
         f"{plan.protocol.name} study, {plan.protocol.physics} physics, {seeds} seeds per group; "
         f"points: animals, black: mean and 95% CI; p vs {plan.control}"
     )
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png", dpi=110)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=110)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
     return path

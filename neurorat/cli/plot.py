@@ -19,11 +19,11 @@ recording) is reduced to one run with ``--condition`` and ``--seed`` (default: t
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import click
+
+from neurorat._atomic import atomic_path
 
 KINDS = ("rate-maps", "heatmap", "raster", "peth", "selection")
 EVENTS = ("reward", "light-off", "centre")
@@ -92,16 +92,11 @@ def plot(ctx, recording, kind, population, event, window, time_range, max_units,
         "selection": _selection,
     }[kind]
     fig = draw(ds, population, event=event, window=tuple(window), max_units=max_units)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-        os.replace(tmp, out)
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
     click.echo(f"wrote {out}")
 
 
