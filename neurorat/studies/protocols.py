@@ -118,10 +118,14 @@ class StudyProtocol:
                 continue
             start, stop = term.window_seconds(self.dt)
             if start >= self.duration - 1e-12:
+                hint = ""
+                if term.unit == "s" and term.start is not None and term.start < self.steps_per_run:
+                    steps = dataclasses.replace(term, unit="steps")
+                    hint = f"; did you mean {str(steps)!r} (a window in control steps)?"
                 raise LesionError(
                     f"the window of {str(term)!r} starts at {start:g} s, at or after the end of "
                     f"the {self.name} protocol ({self.duration:g} s = {self.steps_per_run} steps "
-                    f"of {self.dt:g} s): the lesion would never act"
+                    f"of {self.dt:g} s): the lesion would never act{hint}"
                 )
             if stop <= 0:
                 raise LesionError(f"the window of {str(term)!r} ends before the run starts")

@@ -183,6 +183,7 @@ def no_simulation(monkeypatch):
         (["stn=-0.1"], 2, LesionError, r"outside \[0, 1\]"),
         (["dopamine=3"], 2, LesionError, "outside the allowed range"),
         (["amygdala@400:500steps"], 2, LesionError, "after the end"),
+        (["amygdala@100:150"], 2, LesionError, "did you mean 'amygdala@100:150steps'"),
         (["sham"], 0, StudyError, "at least one seed"),
         (["sham"], [], StudyError, "at least one seed"),
         (["sham"], [1, 1], StudyError, "given twice"),
