@@ -230,7 +230,6 @@ class RatBrain:
         """One control step from an environment ``Observation`` to wheel speeds (rad/s)."""
         key, k_pi, k_motor = jax.random.split(state.key, 3)
         cfg, robot = self.config, self.robot
-        prev = state.circuit.populations
         t = (state.circuit.step + cfg.substeps).astype(jnp.float32) * self.dt
         gains = lesion_gains(params.circuit.lesion_table, t)
         pc_gain = gains[self._index["place_cells"]]
@@ -271,12 +270,11 @@ class RatBrain:
         }
 
         def substep(circuit_state, _):
-            circuit_state, out = self._step(params.circuit, circuit_state, inputs)
-            return circuit_state, out
+            return self._step(params.circuit, circuit_state, inputs)[0], None
 
-        circuit_state, outs = jax.lax.scan(substep, state.circuit, None, length=cfg.substeps)
-        out = jax.tree.map(lambda x: x[-1], outs)
-        del prev
+        # the inputs are held over the control step; only the last substep's outputs are read
+        circuit_state, _ = jax.lax.scan(substep, state.circuit, None, length=cfg.substeps - 1)
+        circuit_state, out = self._step(params.circuit, circuit_state, inputs)
 
         # hippocampal mapping and association learning read the (lesioned) place-cell output
         place_cells = out["place_cells"]
