@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 
 from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia, check_variant
-from neurorat.lesion import Lesion, LesionError
+from neurorat.cli._common import parse_lesions
 
 
 def _variant(ctx, param, value):
@@ -30,12 +30,7 @@ def _circuit_and_lesion(ctx, variant, channels, dopamine, lesions):
         circuit = basal_ganglia(channels, dopamine, variant)
     except ValueError as error:
         raise click.UsageError(str(error), ctx=ctx) from None
-    spec = "+".join(lesions) if lesions else None
-    try:
-        lesion = Lesion.parse(spec).validate(circuit)
-    except LesionError as error:
-        raise click.BadParameter(str(error), ctx=ctx, param_hint="'--lesion'") from None
-    return circuit, lesion
+    return circuit, parse_lesions(lesions, circuit)
 
 
 def _common(function):
