@@ -52,6 +52,8 @@ nav:
   - Basal ganglia: basal_ganglia.md
   - Environment: environment.md
   - Lesions: lesions.md
+  - Scaling out: scaling.md
+  - Command line: cli.md
   - Analysis: analysis.md
   - Recordings: recordings.md
   - Replication: replication.md
