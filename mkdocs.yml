@@ -52,6 +52,7 @@ nav:
   - Basal ganglia: basal_ganglia.md
   - Environment: environment.md
   - Lesions: lesions.md
+  - Command line: cli.md
   - Analysis: analysis.md
   - Recordings: recordings.md
   - Replication: replication.md

@@ -1,27 +1,66 @@
 """neurorat: rate-coded and spiking brain circuits in JAX, embodied in a simulated rat.
 
 The public API is re-exported here; implementation lives in private-by-convention modules.
+Everything loads lazily on first use: ``import neurorat`` imports neither JAX nor Brax,
+changes no process-wide setting and writes nothing. Subpackages are attributes
+(``nr.environments``, ``nr.agent``, ...), imported when first touched.
+
+JAX's persistent compilation cache is switched on by the ``neurorat`` command line, by
+:func:`enable_compilation_cache`, or at import when the environment variable
+``NEURORAT_JAX_CACHE`` names a folder.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
 
-from neurorat._jax_setup import enable_compilation_cache
-from neurorat.circuits import Circuit, CircuitError
-from neurorat.lesion import Lesion, LesionError
-from neurorat.recording import load, save
-from neurorat.simulate import simulate
-from neurorat.studies import study
+import importlib
+import os
+from importlib import metadata
 
-enable_compilation_cache()
+try:
+    __version__ = metadata.version("neurorat")
+except metadata.PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = "0+unknown"
 
-__all__ = [
-    "Circuit",
-    "CircuitError",
-    "Lesion",
-    "LesionError",
-    "__version__",
-    "load",
-    "save",
-    "simulate",
-    "study",
-]
+_EXPORTS = {
+    "Circuit": "neurorat.circuits",
+    "CircuitError": "neurorat.circuits",
+    "Lesion": "neurorat.lesion",
+    "LesionError": "neurorat.lesion",
+    "enable_compilation_cache": "neurorat._jax_setup",
+    "load": "neurorat.recording",
+    "save": "neurorat.recording",
+    "simulate": "neurorat.simulation",
+    "study": "neurorat.studies",
+}
+_SUBPACKAGES = (
+    "agent",
+    "analysis",
+    "circuits",
+    "cli",
+    "environments",
+    "experiments",
+    "plots",
+    "populations",
+    "studies",
+)
+
+__all__ = sorted([*_EXPORTS, *_SUBPACKAGES, "__version__"])
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    elif name in _SUBPACKAGES:
+        value = importlib.import_module(f"neurorat.{name}")
+    else:
+        raise AttributeError(f"module 'neurorat' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__
+
+
+if os.environ.get("NEURORAT_JAX_CACHE", "").strip().lower() not in ("", "off"):
+    __getattr__("enable_compilation_cache")()

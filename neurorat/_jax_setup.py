@@ -1,8 +1,16 @@
-"""Process-wide JAX settings: the persistent compilation cache.
+"""JAX's persistent compilation cache, switched on explicitly.
 
 Brax and long ``lax.scan`` programs compile slowly on a CPU; the persistent cache makes a second
-run of the same program skip most of that. The cache folder is ``$NEURORAT_JAX_CACHE`` or
-``~/.cache/neurorat/jax``; set ``NEURORAT_JAX_CACHE=off`` to disable it.
+run of the same program skip most of that. Nothing turns it on at import: the ``neurorat``
+command line does, a program can call :func:`enable_compilation_cache`, and setting the
+environment variable ``NEURORAT_JAX_CACHE`` to a folder turns it on when ``neurorat`` is imported.
+The command line's folder is ``$NEURORAT_JAX_CACHE`` or ``~/.cache/neurorat/jax``;
+``NEURORAT_JAX_CACHE=off`` keeps it off everywhere.
+
+XLA logs a spurious "machine type doesn't match" error (C++ logging, not a Python warning) for
+every program it loads from the cache on some CPUs. The command line quiets XLA's C++ log
+(``TF_CPP_MIN_LOG_LEVEL=3`` unless already set); a program of your own can set the same
+variable before it imports JAX.
 """
 
 from __future__ import annotations
@@ -10,23 +18,21 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-# XLA logs a spurious "machine type doesn't match" error for every program it loads from the
-# persistent cache (it compares tuning flags such as +prefer-no-gather with the host's CPU
-# features). Quiet XLA's C++ logging unless the user asked for it; Python-level errors are
-# unaffected. Set TF_CPP_MIN_LOG_LEVEL=0 to see XLA's logs again.
-os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
-
-import jax  # noqa: E402
+DEFAULT_CACHE = Path.home() / ".cache" / "neurorat" / "jax"
 
 
-def enable_compilation_cache() -> Path | None:
-    """Point JAX's persistent compilation cache at neurorat's cache folder (idempotent)."""
-    where = os.environ.get("NEURORAT_JAX_CACHE", str(Path.home() / ".cache" / "neurorat" / "jax"))
-    if where.lower() == "off":
+def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | None:
+    """Point JAX's persistent compilation cache at ``path`` (default ``$NEURORAT_JAX_CACHE`` or
+    ``~/.cache/neurorat/jax``); returns the folder, or None when ``NEURORAT_JAX_CACHE=off``.
+    Idempotent."""
+    import jax
+
+    where = os.environ.get("NEURORAT_JAX_CACHE", "") if path is None else str(path)
+    if where.strip().lower() == "off":
         return None
-    path = Path(where)
-    path.mkdir(parents=True, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", str(path))
+    folder = Path(where) if where.strip() else DEFAULT_CACHE
+    folder.mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    return path
+    return folder

@@ -11,10 +11,18 @@ class NameError_(ValueError):
 
 
 def nearest(name: str, valid: Iterable[str]) -> str | None:
-    """The valid name closest to ``name`` (difflib ratio), or ``None`` when nothing is close."""
-    valid = list(valid)
-    found = difflib.get_close_matches(str(name), valid, n=1, cutoff=0.5)
-    return found[0] if found else None
+    """The valid name closest to ``name``, or ``None`` when nothing is close.
+
+    Case is ignored (``STN`` -> ``stn``, ``Dorsal.GPI`` -> ``dorsal.gpi``): a name equal to a
+    valid one but for case is the answer; otherwise the nearest by difflib ratio."""
+    folded: dict[str, str] = {}
+    for each in valid:
+        folded.setdefault(str(each).lower(), each)
+    key = str(name).lower()
+    if key in folded:
+        return folded[key]
+    found = difflib.get_close_matches(key, list(folded), n=1, cutoff=0.5)
+    return folded[found[0]] if found else None
 
 
 def unknown_name_message(kind: str, name: str, valid: Iterable[str]) -> str:

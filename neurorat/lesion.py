@@ -16,6 +16,24 @@ The string form, shared by the Python API and the command line (see ``docs/lesio
     dopamine=0.05        set the dopamine parameter (lambda) to 0.05
     stn=0.5+gpe->gpi     several terms combined with '+'
     sham / intact        no lesion
+
+Rules that keep a lesion from being a silent no-op or a silent surprise:
+
+* **Windows act inside the run.** Step ``k`` of a run acts at its end, ``t = k dt``. A window
+  that does not overlap the run ``[0, duration)`` (it starts at or after the end, or ends at or
+  before t = 0), or that falls between two step times, would never act: every entry point
+  (``simulate``, the selection experiments, the plus maze, studies) refuses it through
+  :func:`check_windows` before anything is compiled, suggesting the nearest window that acts
+  (the same numbers in steps, the same length moved inside the run, or the nearest step). A
+  window that overlaps the run only in part acts where it overlaps.
+* **Each target once per time.** Two terms acting on the same target at overlapping times are
+  refused (:class:`LesionError`): their gains would multiply (``stn=0.5+stn=0.5`` keeps 25%), and
+  a parameter would be set twice (``dopamine=0.3+dopamine=0.05``). Write one term (``stn=0.25``,
+  one dopamine level) or windows that do not overlap (``stn@1:2+stn@3:4`` is fine). The rule
+  holds for the same name written twice (checked when terms are parsed or added with ``+``, so
+  repeated ``--lesion`` options are covered) and for different names reaching the same population
+  (an area and one of its populations, ``stn`` and ``dorsal.stn``; checked against the circuit).
+  Terms on *different* targets combine freely (``stn+gpe->stn``).
 """
 
 from __future__ import annotations
@@ -100,6 +118,19 @@ class Lesion:
 
     terms: tuple[LesionTerm, ...] = ()
 
+    def __post_init__(self):
+        for i, term in enumerate(self.terms):
+            for other in self.terms[:i]:
+                if other.target == term.target and windows_overlap(other, term):
+                    raise LesionError(
+                        f"lesion {'+'.join(str(t) for t in self.terms)!r} names "
+                        f"{term.target!r} twice at overlapping times ({str(other)!r} and "
+                        f"{str(term)!r}): gains would multiply and a parameter would be set "
+                        "twice, so write each target once per time window (one gain, the "
+                        "fraction kept overall, e.g. 'stn=0.25' for 'stn=0.5+stn=0.5'; one level "
+                        "for a parameter such as dopamine), or windows that do not overlap"
+                    )
+
     @classmethod
     def parse(cls, spec: str | Lesion | None) -> Lesion:
         """Parse the string form (see the module docstring); a ``Lesion`` passes through."""
@@ -136,11 +167,12 @@ class Lesion:
         """True when the lesion changes nothing."""
         return not self.terms
 
-    def validate(self, circuit) -> Lesion:
+    def validate(self, circuit, dt: float | None = None) -> Lesion:
         """Check every target against ``circuit``; raise :class:`LesionError` naming the bad
-        part and the nearest valid name. Returns ``self`` for chaining."""
-        for term in self.terms:
-            circuit.resolve_lesion_term(term)
+        part and the nearest valid name, or two terms reaching the same population or
+        projection at overlapping times (``dt`` compares windows in steps with windows in
+        seconds). Returns ``self`` for chaining."""
+        check_repeats([(t, circuit.resolve_lesion_term(t)) for t in self.terms], dt)
         return self
 
 
@@ -210,6 +242,124 @@ def _check_term(term: LesionTerm, text: str) -> None:
         raise LesionError(
             f"time window in {text!r} must have start < stop, got {term.start:g}:{term.stop:g}"
         )
+
+
+def windows_overlap(a: LesionTerm, b: LesionTerm, dt: float | None = None) -> bool:
+    """Whether two terms act at some common time (a term without a window acts always).
+
+    Without ``dt`` a window in steps cannot be compared with one in seconds: that pair counts as
+    not overlapping here and is checked again where ``dt`` is known."""
+    units = {("steps" if t.unit == "steps" else "time") for t in (a, b) if t.has_window}
+    if dt is None and len(units) > 1:
+        return False
+    (a0, a1), (b0, b1) = a.window_seconds(dt or 1.0), b.window_seconds(dt or 1.0)
+    return a0 < b1 and b0 < a1
+
+
+def check_repeats(resolved, dt: float | None = None) -> None:
+    """Refuse two terms that act on the same resolved target at overlapping times.
+
+    ``resolved`` pairs each term with ``circuit.resolve_lesion_term(term)``, i.e. ``(term,
+    (kind, names))``; see the module docstring for the rule."""
+    seen: dict[str, list[LesionTerm]] = {}
+    for term, (_, names) in resolved:
+        for name in names:
+            for other in seen.get(name, []):
+                if not windows_overlap(other, term, dt):
+                    continue
+                raise LesionError(
+                    f"lesion terms {str(other)!r} and {str(term)!r} both act on {name!r} at "
+                    "overlapping times, so their gains would multiply: lesion each population or "
+                    "projection once per time window (one term with the fraction kept overall), "
+                    "or give the terms windows that do not overlap"
+                )
+            seen.setdefault(name, []).append(term)
+
+
+def check_windows(lesion, duration: float, dt: float, *, steps: int | None = None,
+                  what: str = "the run") -> Lesion:  # fmt: skip
+    """Refuse every term of ``lesion`` whose window would never act in the run.
+
+    ``duration`` is the run length in seconds, ``dt`` the length of one step (what a window in
+    ``steps`` counts), ``steps`` the number of steps (default ``round(duration / dt)``) and
+    ``what`` names the run in the message (``"the simulation"``). Step ``k`` (1 to ``steps``)
+    acts at its end, ``t = k dt``, so a window must hold one of those times: one that does not
+    overlap the run ``[0, duration)`` (it starts at or after the end, or ends at or before
+    t = 0), or that falls between two steps, is refused with a :class:`LesionError` naming the
+    term and the run length in seconds and steps, and suggesting the nearest window that acts
+    (the same numbers read as steps, the same length moved inside the run, or the nearest step).
+    A window that overlaps the run in part acts where it overlaps. Returns the parsed lesion."""
+    lesion = Lesion.parse(lesion)
+    duration, dt = float(duration), float(dt)
+    steps = int(round(duration / dt)) if steps is None else int(steps)
+    tol = 1e-6 * dt
+    run = f"{duration:g} s = {steps} step{'s' * (steps != 1)} of {dt:g} s"
+    for term in lesion.terms:
+        if not term.has_window or _acts(term, duration, dt, steps):
+            continue
+        start, stop = term.window_seconds(dt)
+        outside = start >= duration - tol or stop <= tol
+        if start >= duration - tol:
+            where = f"starts at {start:g} s, at or after the end of {what} ({run})"
+        elif stop <= tol:
+            where = f"ends at {stop:g} s, at or before the start of {what} ({run} from t = 0)"
+        else:
+            where = (
+                f"({start:g} s to {stop:g} s) holds no step of {what} ({run}; step k acts at "
+                f"t = k x {dt:g} s)"
+            )
+        raise LesionError(
+            f"the window of {str(term)!r} {where}: the lesion would never act"
+            + _window_hint(term, duration, dt, steps, outside)
+        )
+    return lesion
+
+
+def _acts(term: LesionTerm, duration: float, dt: float, steps: int) -> bool:
+    """Whether the term's window ``[start, stop)`` overlaps the run ``[0, duration)`` and holds a
+    step time ``t_k = k dt`` (``k`` from 1 to ``steps``), computed in float32 as the compiled
+    step and its gain table do."""
+    import numpy as np
+
+    start, stop = term.window_seconds(dt)
+    tol = 1e-6 * dt
+    if start >= duration - tol or stop <= tol:  # outside the run [0, duration)
+        return False
+    times = np.arange(1, steps + 1, dtype=np.float32) * np.float32(dt)
+    inside = (times >= np.float32(start)) & (times < np.float32(stop))
+    return bool(np.any(inside))
+
+
+def _window_hint(term: LesionTerm, duration: float, dt: float, steps: int, outside: bool) -> str:
+    """``; did you mean ...?`` with up to two nearby windows that act, or ``""``."""
+    unit = {"s": dt, "ms": dt * 1e3, "steps": 1.0}[term.unit]
+    candidates = []
+    whole = all(x is None or float(x).is_integer() for x in (term.start, term.stop))
+    if term.unit != "steps" and whole:  # '6:7' in seconds may be meant as steps
+        as_steps = dataclasses.replace(term, unit="steps")
+        candidates.append((as_steps, f"a window in steps of {dt:g} s"))
+    if outside and term.start is not None and term.stop is not None:
+        end = steps * unit
+        length = min(term.stop - term.start, end)
+        start = max(0.0, end - length) if term.start > 0 else 0.0
+        moved = dataclasses.replace(term, start=start, stop=start + length)
+        candidates.append((moved, "the same length inside the run"))
+    start, stop = term.window_seconds(dt)
+    middle = start if math.isinf(stop) else stop if math.isinf(start) else (start + stop) / 2
+    k = min(max(round(middle / dt), 1), max(steps - 1, 1))
+    for a, b in ((k, k + 1), (k - 0.5, k + 0.5), (k - 1, k + 1)):
+        step = dataclasses.replace(term, start=a * unit, stop=b * unit)
+        candidates.append((step, f"step {k}, t = {k * dt:g} s"))
+    options = []
+    for candidate, why in candidates:  # the nearest step only when nothing else acts
+        text = str(candidate)  # what the user would type: check it acts as written
+        if why.startswith("step") and options:
+            break
+        if _acts(_parse_term(text, text), duration, dt, steps):
+            options.append(f"{text!r} ({why})")
+            if why.startswith("step"):
+                break
+    return "; did you mean " + " or ".join(options) + "?" if options else ""
 
 
 def check_gain(term: LesionTerm) -> float:

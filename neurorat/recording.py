@@ -34,8 +34,25 @@ def save(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
     return Path(path)
 
 
+NETCDF_SIGNATURES = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")
+"""The first bytes of a NetCDF-4 (HDF5) file and of the classic NetCDF formats."""
+
+
 def load(path: str | os.PathLike) -> xr.Dataset:
-    """Read a recording written by :func:`save` (loaded into memory, file closed)."""
+    """Read a recording written by :func:`save` (loaded into memory, file closed).
+
+    Raises ``ValueError`` ("... is not a NetCDF file") for a file of another kind, whatever its
+    name, and ``OSError`` for one that cannot be read."""
+    with open(path, "rb") as handle:
+        head = handle.read(8)
+    if not head.startswith(NETCDF_SIGNATURES):
+        kind = "it is empty" if not head else f"it starts with {head!r}"
+        if head.lstrip()[:1] in (b"{", b"["):
+            kind = "it looks like JSON"
+        raise ValueError(
+            f"{os.fspath(path)} is not a NetCDF file ({kind}); neurorat recordings are NetCDF "
+            "files written by neurorat.save or the command line"
+        )
     with xr.open_dataset(path) as ds:
         return ds.load()
 

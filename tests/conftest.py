@@ -1,8 +1,10 @@
-"""Shared test setup: a headless matplotlib and JAX's persistent compilation cache."""
+"""Shared test setup: a headless matplotlib, a quiet XLA log and JAX's persistent compilation
+cache (the suite is a program of its own: it switches the cache on, as the CLI does)."""
 
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 from neurorat._jax_setup import enable_compilation_cache  # noqa: E402
 

@@ -73,7 +73,7 @@ def test_bad_condition_is_a_usage_error_before_anything_runs(tmp_path, monkeypat
 def test_zero_seeds_and_bad_batch_size_are_usage_errors(tmp_path):
     out = tmp_path / "never"
     zero = run("--condition", "sham", "--seeds", "0", *TINY, "--out", str(out))
-    assert zero.exit_code == 2 and "at least one seed" in zero.output
+    assert zero.exit_code == 2 and "seed count must be at least 1" in zero.output
     batch = run("--condition", "sham", "--seeds", "2", "--steps-per-stage", "100",
                 "--batch-size", "0", "--out", str(out))  # fmt: skip
     assert batch.exit_code == 2 and "batch_size" in batch.output

@@ -109,3 +109,39 @@ def test_study_recording_selects_one_run(tmp_path):
                tmp_path / "t.png")  # fmt: skip
     assert bad.exit_code == 2 and "did you mean 'stn'" in bad.output
     assert np.isfinite(ds.rec_gpi.values).all()
+
+
+def test_a_study_without_record_says_how_to_keep_the_populations(tmp_path):
+    ds = nr.study("selection", ["sham", "stn"], 2, progress=False,
+                  protocol_options={"phase_duration": 0.2})  # fmt: skip
+    nr.save(ds, tmp_path / "study.nc")
+    for kind in ("selection", "heatmap"):
+        result = plot(tmp_path / "study.nc", "--kind", kind, "--out", tmp_path / "s.png")
+        assert result.exit_code == 2, result.output
+        assert "made without --record" in result.output
+        assert "--record to keep the populations" in result.output
+    assert not (tmp_path / "s.png").exists()
+
+
+def test_a_file_that_is_not_netcdf_is_named_so(tmp_path):
+    fake = tmp_path / "metrics.nc"
+    fake.write_text('{"clean_selection": 0.9}')
+    result = plot(fake, "--kind", "heatmap", "--out", tmp_path / "h.png")
+    assert result.exit_code == 2, result.output
+    assert "is not a NetCDF file (it looks like JSON)" in result.output
+    assert "backend" not in result.output  # not xarray's advice on IO backends
+    with pytest.raises(ValueError, match="not a NetCDF file"):
+        nr.load(fake)
+    (tmp_path / "empty.nc").write_bytes(b"")
+    with pytest.raises(ValueError, match=r"not a NetCDF file \(it is empty\)"):
+        nr.load(tmp_path / "empty.nc")
+
+
+def test_other_image_formats_by_extension(recordings, tmp_path):
+    folder, _ = recordings
+    for name, magic in (("s.svg", b"<?xml"), ("s.pdf", b"%PDF")):
+        result = plot(folder / "selection.nc", "--kind", "selection", "--out", tmp_path / name)
+        assert result.exit_code == 0, result.output
+        assert (tmp_path / name).read_bytes().startswith(magic)
+    bad = plot(folder / "selection.nc", "--kind", "selection", "--out", tmp_path / "s.jpeg")
+    assert bad.exit_code == 2 and "expected one of .png, .svg, .pdf" in bad.output

@@ -47,6 +47,8 @@ def test_run_plus_maze_writes_recording_metrics_and_figures(tmp_path):
     ):
         assert (out / name).stat().st_size > 0
     assert "recall order" in result.output
+    manifest = json.loads((out / "neurorat.json").read_text())
+    assert manifest["command"] == "run" and manifest["options"]["seed"] == 2
 
 
 def test_run_rejects_a_bad_lesion_before_running(tmp_path):

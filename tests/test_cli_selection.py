@@ -1,5 +1,7 @@
 """The `selection` and `selection-sweep` commands, run through click's test runner."""
 
+import json
+
 import click
 import numpy as np
 import pytest
@@ -79,3 +81,27 @@ def test_selection_sweep(cli, tmp_path):
     assert grid.efficiency.dims == ("salience_1", "salience_2", "channel")
     assert grid.sizes["salience_1"] == 5
     assert (tmp_path / "sweep.png").exists()
+
+
+def test_the_dopamine_printed_is_the_one_used(cli, tmp_path):
+    result = run(cli, "selection", "--dopamine", "0.3", "--out", str(tmp_path / "a"))
+    assert result.exit_code == 0, result.output
+    assert "dopamine 0.3," in result.output
+    result = run(cli, "selection", "--dopamine", "0.3", "--lesion", "dopamine=0.05", "--out",
+                 str(tmp_path / "b"))  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "dopamine 0.05," in result.output and "dopamine 0.3," not in result.output
+    ds = load(tmp_path / "b" / "selection.nc")
+    assert json.loads(ds.attrs["parameters"])["dopamine"] == pytest.approx(0.05)
+
+
+def test_the_output_folder_is_checked_before_simulating(cli, tmp_path, monkeypatch):
+    def boom(*args, **kwargs):
+        raise AssertionError("simulated despite an unwritable --out")
+
+    monkeypatch.setattr(experiments, "standard_experiment", boom)
+    monkeypatch.setattr(experiments, "efficiency_sweep", boom)
+    (tmp_path / "file").write_text("x")
+    for command in ("selection", "selection-sweep"):
+        result = CliRunner().invoke(cli, [command, "--out", str(tmp_path / "file" / "sub")])
+        assert result.exit_code == 2 and "is a file, not a folder" in result.output

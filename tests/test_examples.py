@@ -15,7 +15,11 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def run_example(name: str, out: Path, timeout: float = 240) -> str:
     """Run ``examples/<name>`` with ``--small`` in a subprocess; returns its stdout."""
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    from neurorat._jax_setup import DEFAULT_CACHE
+
+    # The examples are programs of their own: the variable opts them into the cache.
+    env = {**os.environ, "MPLBACKEND": "Agg", "TF_CPP_MIN_LOG_LEVEL": "3"}
+    env.setdefault("NEURORAT_JAX_CACHE", str(DEFAULT_CACHE))
     result = subprocess.run(
         [sys.executable, str(EXAMPLES / name), "--small", "--out", str(out)],
         capture_output=True,
@@ -56,3 +60,10 @@ def test_plus_maze_lesion_study(tmp_path):
     ds = xr.open_dataset(tmp_path / "study.nc")
     assert dict(ds.sizes)["condition"] == 3 and dict(ds.sizes)["seed"] == 2
     assert (tmp_path / "study.png").stat().st_size > 5_000
+
+
+@pytest.mark.slow
+def test_ppo_plus_maze(tmp_path):
+    stdout = run_example("ppo_plus_maze.py", tmp_path)
+    assert (tmp_path / "ppo_plus_maze.png").stat().st_size > 10_000
+    assert "PPO after" in stdout and "brain, recall stage" in stdout

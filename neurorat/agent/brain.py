@@ -192,7 +192,7 @@ class RatBrain:
     # ----------------------------------------------------------------- parameters and state
     def params(self, lesion=None, entries: int | None = None) -> BrainParams:
         """Parameters with ``lesion`` applied (validated against the brain's names)."""
-        lesion = Lesion.parse(lesion).validate(self.circuit)
+        lesion = Lesion.parse(lesion).validate(self.circuit, self.config.control_dt)
         m = self._modules
         return BrainParams(
             circuit=self.circuit.params(lesion, dt=self.config.control_dt, entries=entries),

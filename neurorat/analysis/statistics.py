@@ -339,6 +339,8 @@ def summarize_groups(
 
 
 def _fmt(v) -> str:
+    if v is None:  # not applicable: the control against itself
+        return ""
     if isinstance(v, str):
         return v
     if isinstance(v, (int, np.integer)):
@@ -357,17 +359,22 @@ def _rows(summary: xr.Dataset):
     missing = [c for c in CSV_COLUMNS[2:] if c not in summary.data_vars]
     if missing:
         raise ValueError(f"summary lacks variables {missing}; pass the output of summarize_groups")
+    control = summary.attrs.get("control")
     for metric in summary["metric"].values:
         for group in summary[group_dim].values:
             row = summary.sel({group_dim: group, "metric": metric})
-            yield [str(group), str(metric)] + [row[c].item() for c in CSV_COLUMNS[2:]]
+            values = [row[c].item() for c in CSV_COLUMNS[2:]]
+            if str(group) == control:  # no effect size or test of the control against itself
+                values[-2:] = [None, None]
+            yield [str(group), str(metric), *values]
 
 
 def summary_to_csv(summary: xr.Dataset, path) -> str:
     """Write a summary as a tidy CSV, atomically.
 
     Columns: ``condition, metric, n, mean, ci_low, ci_high, effect_size, p_value``; one row per
-    (condition, metric); NaN written as ``nan``. The file is written to a temporary file in the
+    (condition, metric); NaN written as ``nan``; ``effect_size`` and ``p_value`` are empty in
+    the control's rows (a comparison of the control with itself does not exist). The file is written to a temporary file in the
     same folder and moved into place with ``os.replace``, so readers never see a partial file.
 
     Parameters

@@ -15,7 +15,14 @@ from neurorat._names import unknown_name_message
 from neurorat._pytree import pytree_dataclass
 from neurorat.circuits.errors import CircuitError
 from neurorat.circuits.projection import PATTERNS, Projection, project
-from neurorat.lesion import Lesion, LesionError, LesionTerm, check_gain, unknown_target
+from neurorat.lesion import (
+    Lesion,
+    LesionError,
+    LesionTerm,
+    check_gain,
+    check_repeats,
+    unknown_target,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -504,8 +511,9 @@ class Circuit:
         index = {name: i for i, name in enumerate(self.lesion_targets)}
         rows: list[list[tuple[float, float, float]]] = [[] for _ in index]
         overrides = {}
-        for term in lesion.terms:
-            kind, names = self.resolve_lesion_term(term)
+        resolved = [(term, self.resolve_lesion_term(term)) for term in lesion.terms]
+        check_repeats(resolved, dt)
+        for term, (kind, names) in resolved:
             if kind == "parameter":
                 overrides[names[0]] = float(term.value)
                 continue
@@ -524,6 +532,16 @@ class Circuit:
         return table, overrides
 
     # ------------------------------------------------------------------ parameters and state
+    def parameter_values(self, lesion=None) -> dict[str, float]:
+        """The circuit parameters a run with ``lesion`` uses: the defaults, overridden by the
+        lesion's parameter terms (``"dopamine=0.05"``). For provenance."""
+        values = {k: v.default for k, v in self._parameters.items()}
+        for term in Lesion.parse(lesion).terms:
+            kind, names = self.resolve_lesion_term(term)
+            if kind == "parameter":
+                values[names[0]] = float(term.value)
+        return values
+
     def params(
         self, lesion=None, *, dt: float | None = None, entries: int | None = None, **overrides
     ):

@@ -73,7 +73,7 @@ def resting_level(source, *, until: float | None = None, dt: float = 0.001, dura
         index = int(np.searchsorted(times, until + 1e-9, side="right")) - 1
         rest = source.isel(time=index, drop=True)
         return rest.drop_vars("phase", errors="ignore")
-    from neurorat.simulate import simulate
+    from neurorat.simulation import simulate
 
     # zero salience, given explicitly (older simulate() could not scan with no inputs at all)
     zero = np.zeros(source.inputs["salience"].size, np.float32)

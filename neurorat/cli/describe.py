@@ -14,8 +14,11 @@ import click
 
 from neurorat.circuits.basal_ganglia import VARIANTS
 from neurorat.cli._common import parse_lesions
+from neurorat.cli._output import check_output_file
 
 CIRCUITS = ("rat", "basal-ganglia")
+FORMATS = (".png", ".svg", ".pdf")
+"""The image formats ``--out`` may name (by its extension)."""
 
 
 def build_circuit(name: str, variant: str = "gpr2001", channels: int = 6):
@@ -50,7 +53,7 @@ def build_circuit(name: str, variant: str = "gpr2001", channels: int = 6):
     "--channels",
     default=6,
     show_default=True,
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, 100),
     help="action channels (basal-ganglia only)",
 )
 @click.option(
@@ -63,23 +66,62 @@ def build_circuit(name: str, variant: str = "gpr2001", channels: int = 6):
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="write the diagram to this image file (PNG, SVG or PDF by extension)",
+    help="write the diagram to this image file (.png, .svg or .pdf, by extension)",
 )
-@click.option("--dpi", default=150, show_default=True, type=click.IntRange(min=30))
-def describe(circuit_name, variant, channels, lesions, out, dpi):
-    """Print a circuit's inputs, populations and projections and draw its diagram."""
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(("diagram", "neuroml")),
+    default="diagram",
+    show_default=True,
+    help="what --out holds: the drawn diagram, or the circuit as a NeuroML 2 document (.nml, "
+    "with its LEMS definitions beside it as .lems.xml; the lesion's gains are applied)",
+)
+@click.option(
+    "--dpi",
+    default=150,
+    show_default=True,
+    type=click.IntRange(30, 1200),
+    help="resolution of a PNG diagram, dots per inch",
+)
+def describe(circuit_name, variant, channels, lesions, out, fmt, dpi):
+    """Print a circuit's inputs, populations and projections and draw its diagram, or export
+    it as NeuroML 2 (``--format neuroml --out FILE.nml``)."""
+    if fmt == "neuroml" and out is None:
+        raise click.UsageError("--format neuroml needs --out FILE.nml")
     circuit = build_circuit(circuit_name, variant, channels)
     lesion = parse_lesions(lesions, circuit)
+    if out is not None:
+        out = check_output_file(out, (".nml",) if fmt == "neuroml" else FORMATS)
+    if fmt == "neuroml":  # refuses what NeuroML cannot hold before printing anything
+        _export_neuroml(circuit, lesion, out)
     circuit.describe()
-    if out is None:
+    if out is None or fmt == "neuroml":
         return
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from neurorat._atomic import atomic_path
+
     fig, _ = circuit.plot(lesion=None if lesion.is_sham else lesion)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi)
-    plt.close(fig)
+    try:
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=dpi)
+    finally:
+        plt.close(fig)
     click.echo(f"diagram written to {out}")
+
+
+def _export_neuroml(circuit, lesion, out: Path) -> None:
+    """Write ``circuit`` (lesioned) as NeuroML 2; what NeuroML cannot express is a usage error."""
+    try:
+        from neurorat.exchange.neuroml import definitions_path, to_neuroml
+    except ImportError as error:
+        raise click.UsageError(f"NeuroML export needs the exchange extra: {error}") from None
+    try:
+        to_neuroml(circuit, out, lesion=None if lesion.is_sham else lesion)
+    except ValueError as error:
+        raise click.BadParameter(str(error), param_hint="'--format neuroml'") from None
+    click.echo(f"NeuroML 2 written to {out} (LEMS definitions: {definitions_path(out)})", err=True)

@@ -4,11 +4,14 @@ Every ``--condition`` is checked against the protocol's circuit before anything 
 is a usage error, exit code 2, naming the bad part and the nearest valid name). The work is
 estimated and printed, the batches run with a progress bar, each finished batch is written to
 ``OUT/batches/`` (so rerunning the same command resumes), and at the end ``OUT/study.nc``,
-``OUT/summary.csv`` and ``OUT/study.png`` are written and the summary table printed.
+``OUT/summary.csv`` and ``OUT/study.png`` are written and the summary table printed. A study
+that does not fit in memory or on disk (or, without ``--yes``, takes over a day) is refused
+before any work, and one SIGINT or SIGTERM stops it cleanly (exit 130 / 143).
 """
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import click
@@ -16,6 +19,19 @@ import click
 from neurorat._atomic import atomic_path
 
 KEY_PANELS_PER_ROW = 3
+MAX_HOURS = 24
+"""A study estimated to take longer is refused unless --yes is given."""
+
+
+def _parse_seeds(ctx, param, value):
+    from neurorat._seeds import SeedError, parse_seeds
+
+    if value is None:
+        return None
+    try:
+        return parse_seeds(value)
+    except SeedError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param=param) from None
 
 
 @click.command("lesion")
@@ -36,7 +52,13 @@ KEY_PANELS_PER_ROW = 3
     "'dopamine=0.05', 'amygdala@5000:6500steps'), optionally named 'NAME:SPEC'. Repeat.",
 )
 @click.option(
-    "--seeds", default=20, show_default=True, type=int, help="Animals per group (seeds 0..N-1)."
+    "--seeds",
+    default=None,
+    metavar="N|A-B|A,B,...",
+    callback=_parse_seeds,
+    help="Animals per group, the same in every group: a count '20' (seeds 0..19), a range "
+    "'1000-1099' (both ends included) or a list '3,5,8'. Default: 20 for a new study, the "
+    "study's own seeds when resuming one.",
 )
 @click.option(
     "--physics",
@@ -57,18 +79,65 @@ KEY_PANELS_PER_ROW = 3
 @click.option(
     "--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="Output folder."
 )
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run the batches on a Dask cluster: its scheduler's address, e.g. "
+    "tcp://127.0.0.1:8786 (needs neurorat[distributed]; see docs/scaling.md). This process "
+    "still writes every file, so the study is the same and resumes alike.",
+)
 @click.option("--steps-per-stage", type=click.IntRange(min=1), default=None, hidden=True,
               help="Testing: plus-maze stage length / selection phase length in steps.")  # fmt: skip
 @click.option("--resamples", type=click.IntRange(min=99), default=9999, hidden=True,
               help="Bootstrap and permutation resamples of the summary.")  # fmt: skip
+@click.option(
+    "--yes",
+    is_flag=True,
+    help=f"Run even when the estimated time is over {MAX_HOURS} h (the memory and disk checks "
+    "still hold).",
+)
 @click.option("--quiet", is_flag=True, hidden=True, help="No progress bar.")
 @click.pass_context
-def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, steps_per_stage,
-           resamples, quiet):  # fmt: skip
+def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
+           steps_per_stage, resamples, yes, quiet):  # fmt: skip
     """Run a lesion study: every --condition x --seeds animals of the protocol, as vmapped
     batches; write OUT/study.nc, OUT/summary.csv and OUT/study.png and print the summary
     (mean, 95% bootstrap CI, Hedges' g and permutation p-value against sham). Rerun the same
-    command to resume an interrupted study."""
+    command to resume an interrupted study (without --seeds it keeps the study's seeds).
+
+    Before anything runs, the study is checked and sized: a bad condition or seed, an unwritable
+    --out, a folder holding another command's results, or a study that needs more memory or
+    disk than there is (or more than 24 h without --yes) is a usage error (exit 2). A
+    SIGINT or SIGTERM stops it at the next chunk of the batch in flight (exit 130 or 143); the
+    finished batches are kept."""
+    from neurorat import _interrupt
+    from neurorat.studies import store
+
+    with _interrupt.handling():
+        try:
+            ds, plan = _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out,
+                              scheduler, steps_per_stage, resamples, yes, quiet)  # fmt: skip
+            _interrupt.check()
+            written = [out / "study.nc"]
+            written += _summarise(ds, plan, out, resamples)
+        except KeyboardInterrupt as error:
+            if store.batch_files(out):
+                hint = f"the finished batches are kept in {out / store.BATCHES}; rerun the same "
+                hint += "command to resume"
+            else:
+                hint = "no batch had finished, so nothing was kept; rerun the same command to "
+                hint += "start again"
+            click.echo(f"interrupted: {hint}", err=True)
+            ctx.exit(_interrupt.exit_code(error))
+    click.echo("wrote " + ", ".join(str(p) for p in written))
+
+
+def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
+           steps_per_stage, resamples, yes, quiet):  # fmt: skip
+    """Plan, check, size and run the study (every refusal before any work)."""
+    from neurorat.cli._common import jax_setup
+    from neurorat.cli._output import MANIFEST, prepare_output
     from neurorat.lesion import LesionError
     from neurorat.studies import StudyError, plan_study, run_study
 
@@ -87,19 +156,53 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         raise click.BadParameter(str(error), ctx=ctx, param_hint="'--condition'") from None
     except StudyError as error:
         raise click.UsageError(str(error), ctx=ctx) from None
-    click.echo(plan.describe())
-    try:
-        ds = run_study(plan, progress=not quiet)
-    except KeyboardInterrupt:
-        click.echo(
-            f"\ninterrupted: finished batches are kept in {out / 'batches'}; rerun the same "
-            "command to resume",
-            err=True,
+    client = None
+    if scheduler is not None:  # reach the cluster before anything is written
+        from neurorat.studies.distributed import connect
+
+        try:
+            client, _ = connect(scheduler)
+        except StudyError as error:
+            raise click.BadParameter(str(error), ctx=ctx, param_hint="'--scheduler'") from None
+        ctx.call_on_close(client.close)
+    existed = out.exists()
+    prepare_output(out, "lesion", {
+        "protocol": protocol, "conditions": list(conditions), "seeds": seeds_text(plan.seeds),
+        "physics": physics, "batch_size": batch_size, "record": record,
+        "steps_per_stage": steps_per_stage, "scheduler": scheduler,
+    })  # fmt: skip
+    problems = plan.resource_problems(summary_bytes(len(plan.seeds), resamples), "the summary")
+    seconds = plan.estimate_seconds()
+    if seconds > MAX_HOURS * 3600 and not yes:
+        problems.append(
+            f"about {seconds / 3600:,.0f} h of computing (over {MAX_HOURS} h: pass --yes to "
+            "run it anyway)"
         )
-        ctx.exit(130)
-    written = [out / "study.nc"]
-    written += _summarise(ds, plan, out, resamples)
-    click.echo("wrote " + ", ".join(str(p) for p in written))
+    if problems:
+        if not existed:  # a refused study leaves no folder behind
+            (out / MANIFEST).unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise click.UsageError(plan.refusal(problems), ctx=ctx)
+    click.echo(plan.describe())
+    jax_setup()
+    try:
+        return run_study(plan, progress=not quiet, scheduler=client), plan
+    except StudyError as error:
+        raise click.UsageError(str(error), ctx=ctx) from None
+
+
+def summary_bytes(n_seeds: int, resamples: int) -> int:
+    """Memory the summary's bootstrap and permutation tests hold for one metric of one group:
+    ``resamples`` resamples of ``n_seeds`` values, and the BCa jackknife's ``n_seeds**2``."""
+    return 16 * n_seeds * (resamples + n_seeds)
+
+
+def seeds_text(seeds) -> str | list:
+    """The seeds as the text --seeds takes (a range as 'A-B'), for the output manifest."""
+    if isinstance(seeds, range) and seeds.step == 1:
+        return f"{seeds.start}-{seeds.stop - 1}"
+    return [int(s) for s in seeds] if len(seeds) <= 1000 else f"{len(seeds)} seeds"
 
 
 def _summarise(ds, plan, out: Path, resamples: int) -> list[Path]:

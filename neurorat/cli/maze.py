@@ -6,6 +6,9 @@ from pathlib import Path
 
 import click
 
+from neurorat.cli._common import SEED, jax_setup
+from neurorat.cli._output import prepare_output
+
 
 @click.command("maze")
 @click.option(
@@ -13,7 +16,8 @@ import click
     "out_dir",
     required=True,
     type=click.Path(file_okay=False, path_type=Path),
-    help="Folder to write maze.png into (created if missing).",
+    help="Folder to write maze.png into (created if missing; a folder holding another "
+    "command's results is refused).",
 )
 @click.option(
     "--physics",
@@ -24,23 +28,28 @@ import click
 )
 @click.option(
     "--steps",
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, 100_000),
     default=450,
     show_default=True,
     help="Control steps (50 ms each) of the scripted tour.",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the start heading.")
-def maze(out_dir: Path, physics: str, steps: int, seed: int) -> None:
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the start heading.")
+@click.pass_context
+def maze(ctx, out_dir: Path, physics: str, steps: int, seed: int) -> None:
     """Draw the maze geometry and a scripted rat visiting each arm (DIR/maze.png)."""
+    prepare_output(out_dir, "maze", ctx.params)
+    jax_setup()
     import jax
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from neurorat._jax_setup import enable_compilation_cache
+    from neurorat._atomic import atomic_path
     from neurorat.environments import PlusMaze, tour
     from neurorat.environments.plot import plot_maze
 
-    enable_compilation_cache()
     env = PlusMaze(physics=physics)
     state = env.reset(jax.random.PRNGKey(seed))
     final, trace = jax.jit(lambda s: tour(env, s, steps))(state)
@@ -49,8 +58,10 @@ def maze(out_dir: Path, physics: str, steps: int, seed: int) -> None:
     fig, ax = plot_maze(env.maze, trajectory=trajectory, lit=np.asarray(final.info["task"].lit))
     charge = float(final.info["task"].battery)
     ax.set_title(f"plus maze, scripted tour ({physics}, {steps} steps, battery {charge:g})")
-    out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "maze.png"
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
+    finally:
+        plt.close(fig)
     click.echo(f"wrote {path}")

@@ -24,7 +24,10 @@ from pathlib import Path
 import click
 
 from neurorat._atomic import atomic_path
+from neurorat.cli._common import Finite
+from neurorat.cli._output import check_output_file
 
+FORMATS = (".png", ".svg", ".pdf")
 KINDS = ("rate-maps", "heatmap", "raster", "peth", "selection")
 EVENTS = ("reward", "light-off", "centre")
 
@@ -43,19 +46,22 @@ EVENTS = ("reward", "light-off", "centre")
 @click.option(
     "--window",
     nargs=2,
-    type=float,
+    type=Finite(),
     default=(-1.0, 2.0),
     show_default=True,
     help="PETH window around each event, seconds.",
 )
-@click.option("--time", "time_range", nargs=2, type=float, default=None,
+@click.option("--time", "time_range", nargs=2, type=Finite(), default=None,
               help="Only this time range, seconds (START STOP).")  # fmt: skip
 @click.option("--max-units", default=16, show_default=True, type=click.IntRange(min=1),
               help="At most this many cells in rate maps.")  # fmt: skip
 @click.option("--condition", default=None, help="Condition of a study recording.")
 @click.option("--seed", default=None, type=int, help="Seed of a study recording.")
 @click.option(
-    "--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="PNG to write."
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="Image file to write (.png, .svg or .pdf, by extension).",
 )
 @click.pass_context
 def plot(ctx, recording, kind, population, event, window, time_range, max_units, condition, seed,
@@ -69,12 +75,14 @@ def plot(ctx, recording, kind, population, event, window, time_range, max_units,
 
     from neurorat.recording import load
 
+    out = check_output_file(out, FORMATS)
     try:
         ds = load(recording)
-    except Exception as error:
+    except Exception as error:  # any unreadable file is a usage error
         raise click.BadParameter(
             f"cannot read {recording}: {error}", param_hint="RECORDING"
         ) from None
+    _check_study_recording(ds, recording)
     ds = _one_run(ds, condition, seed)
     if time_range is not None:
         if not time_range[0] < time_range[1]:
@@ -94,13 +102,24 @@ def plot(ctx, recording, kind, population, event, window, time_range, max_units,
     fig = draw(ds, population, event=event, window=tuple(window), max_units=max_units)
     try:
         with atomic_path(out) as tmp:
-            fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+            fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
     click.echo(f"wrote {out}")
 
 
 # ------------------------------------------------------------------------------ helpers
+def _check_study_recording(ds, recording):
+    """A study written without ``--record`` holds per-animal metrics only: say how to keep the
+    populations instead of failing later on a missing variable."""
+    if "study_protocol" in ds.attrs and not any(str(v).startswith("rec_") for v in ds.data_vars):
+        raise click.UsageError(
+            f"{recording} is a lesion study made without --record: it holds per-animal metrics "
+            "only, no populations over time. Rerun 'neurorat lesion' with --record to keep the "
+            "populations (or plot a 'neurorat run' or 'neurorat selection' recording)."
+        )
+
+
 def _one_run(ds, condition, seed):
     """Reduce a study / batched recording to one run and drop the ``rec_`` prefix."""
     rec = [str(v) for v in ds.data_vars if str(v).startswith("rec_")]

@@ -7,13 +7,21 @@ from pathlib import Path
 
 import click
 
-from neurorat.cli._common import parse_lesions
+from neurorat.cli._common import SEED, interruptible, jax_setup, kept_files, parse_lesions
+from neurorat.cli._output import prepare_output
+
+PROTOCOLS = ("plus-maze", "plus_maze")
+"""``plus_maze`` is accepted as an alias of ``plus-maze`` (as ``neurorat lesion --protocol``)."""
 
 
 @click.command("run")
-@click.argument("protocol", type=click.Choice(["plus-maze"]))
+@click.argument("protocol", type=click.Choice(PROTOCOLS))
 @click.option(
-    "--seed", default=0, show_default=True, help="Start orientation, reward mapping, noise."
+    "--seed",
+    type=SEED,
+    default=0,
+    show_default=True,
+    help="Start orientation, reward mapping, noise (0 to 2**32 - 1).",
 )
 @click.option(
     "--physics",
@@ -25,43 +33,70 @@ from neurorat.cli._common import parse_lesions
 @click.option(
     "--lesion", "lesions", multiple=True, help="Lesion spec (repeatable; see docs/lesions.md)."
 )
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    required=True,
+    help="Folder to write recording.nc, metrics.json and the figures into (created if "
+    "missing; a folder holding another command's results is refused).",
+)
 @click.option(
     "--steps-per-stage",
-    type=int,
+    type=click.IntRange(min=1),
     default=None,
     hidden=True,
     help="Shorten every stage to this many steps (tests and demos).",
 )
-def run(protocol, seed, physics, lesions, out, steps_per_stage):
+@click.pass_context
+def run(ctx, protocol, seed, physics, lesions, out, steps_per_stage):
     """Run the three stages of the plus-maze task (pre-training, training, recall) and write
     recording.nc, metrics.json and the figures into OUT."""
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
-    from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
-    from neurorat.experiments.plus_maze_plots import save_figures
-    from neurorat.recording import save, write_json
+    written = []
+    with interruptible(lambda: kept_files(out, written)):
+        from neurorat.agent.brain import BrainConfig, brain_circuit
+        from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
 
-    protocol_ = PlusMazeProtocol()
-    if steps_per_stage is not None:
-        protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
-    experiment = PlusMazeExperiment(physics, protocol=protocol_)
-    lesion = parse_lesions(lesions, experiment.brain.circuit)
-    total = experiment.protocol.total
-    click.echo(
-        f"plus maze: {total} control steps ({total * experiment.env.control_dt:.0f} s simulated) "
-        f"on {physics} physics, seed {seed}, lesion {lesion}"
-    )
-    ds = experiment.run(seed, lesion, full=True, progress=True)
-    out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "recording.nc")
-    metrics = plus_maze_metrics(ds)
-    write_json(metrics, out / "metrics.json")
-    figures = save_figures(ds, experiment.env.maze, out)
+        protocol_ = PlusMazeProtocol()
+        if steps_per_stage is not None:
+            protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
+        config = BrainConfig()
+        lesion = parse_lesions(lesions, brain_circuit(config), dt=config.control_dt,
+                               steps=protocol_.total, what="the plus-maze protocol")  # fmt: skip
+        prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
+        jax_setup()
+        from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
+        from neurorat.experiments.plus_maze_plots import save_figures
+        from neurorat.recording import save, write_json
+
+        experiment = PlusMazeExperiment(physics, protocol=protocol_)
+        total = experiment.protocol.total
+        click.echo(
+            f"plus maze: {total} control steps ({total * experiment.env.control_dt:.0f} s "
+            f"simulated) on {physics} physics, seed {seed}, lesion {lesion}"
+        )
+        ds = _simulate(experiment, seed, lesion)
+        written.append(save(ds, out / "recording.nc"))
+        metrics = plus_maze_metrics(ds)
+        written.append(write_json(metrics, out / "metrics.json"))
+        written += save_figures(ds, experiment.env.maze, out)
     click.echo(_summary(metrics))
     click.echo(
         f"wrote {out / 'recording.nc'}, {out / 'metrics.json'} and "
-        f"{', '.join(p.name for p in figures)} in {out}"
+        f"{', '.join(p.name for p in written[2:])} in {out}"
     )
+
+
+def _simulate(experiment, seed, lesion):
+    """The closed-loop run; a lesion the run refuses (a window outside it) is a usage error."""
+    from neurorat import _interrupt
+    from neurorat.lesion import LesionError
+
+    try:
+        ds = experiment.run(seed, lesion, full=True, progress=True)
+    except LesionError as error:
+        raise click.BadParameter(str(error), param_hint="'--lesion'") from None
+    _interrupt.check()  # a signal swallowed inside XLA stops the command before it writes
+    return ds
 
 
 def _summary(m: dict) -> str:

@@ -4,17 +4,32 @@
 Redgrave 2001 part II) and writes ``DIR/selection.nc`` and ``DIR/selection.png``;
 ``neurorat selection-sweep --out DIR`` runs the two-channel efficiency sweep (Prescott et al.
 2006) and writes ``DIR/sweep.nc`` and ``DIR/sweep.png``. Both accept ``--lesion SPEC`` (repeat it
-to combine terms with '+'); a bad spec fails before anything is simulated.
+to combine terms with '+'); a bad spec, a bad number or an unwritable ``--out`` fails before
+anything is simulated.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import click
 
 from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia, check_variant
-from neurorat.cli._common import parse_lesions
+from neurorat.cli._common import Finite, interruptible, jax_setup, kept_files, parse_lesions
+from neurorat.cli._output import prepare_output
+
+MAX_DT = 0.01
+"""The largest time step (s): a quarter of the units' 40 ms time constant."""
+MIN_DT = 1e-5
+"""The smallest time step (s): 4000 steps per time constant; smaller only costs memory."""
+MAX_CHANNELS = 100
+MAX_DURATION = 60.0
+"""The longest hold of a sweep pair (s): 1500 time constants (4 s settles every variant)."""
+MIN_STEP = 0.01
+"""The finest sweep grid step: 101 x 101 pairs in one batched run."""
+REST_DURATION = 0.5
+"""Seconds at rest before each sweep pair is held."""
 
 
 def _variant(ctx, param, value):
@@ -24,13 +39,14 @@ def _variant(ctx, param, value):
         raise click.BadParameter(str(error), ctx=ctx, param=param) from None
 
 
-def _circuit_and_lesion(ctx, variant, channels, dopamine, lesions):
-    """Build the circuit and check the combined lesion against it (before simulating)."""
+def _circuit_and_lesion(ctx, variant, channels, dopamine, lesions, dt, steps, what):
+    """Build the circuit and check the combined lesion against it and against the run's
+    ``steps`` (before simulating)."""
     try:
         circuit = basal_ganglia(channels, dopamine, variant)
     except ValueError as error:
         raise click.UsageError(str(error), ctx=ctx) from None
-    return circuit, parse_lesions(lesions, circuit)
+    return circuit, parse_lesions(lesions, circuit, dt=dt, steps=steps, what=what)
 
 
 def _common(function):
@@ -42,12 +58,18 @@ def _common(function):
             callback=_variant,
             help="model variant: " + ", ".join(VARIANTS),
         ),
-        click.option("--channels", default=6, show_default=True, type=click.IntRange(min=2)),
+        click.option(
+            "--channels",
+            default=6,
+            show_default=True,
+            type=click.IntRange(2, MAX_CHANNELS),
+            help="number of action channels (one unit per channel in every nucleus)",
+        ),
         click.option(
             "--dopamine",
             default=0.2,
             show_default=True,
-            type=click.FloatRange(0.0, 1.0),
+            type=Finite(0.0, 1.0),
             help="dopamine level lambda (Gurney et al. 2001: 0.2)",
         ),
         click.option(
@@ -57,17 +79,56 @@ def _common(function):
             metavar="SPEC",
             help="lesion, e.g. 'stn', 'gpe->stn', 'stn=0.5', 'dopamine=0.05'; repeat to combine",
         ),
-        click.option("--dt", default=0.001, show_default=True, type=click.FloatRange(min=1e-6)),
+        click.option(
+            "--dt",
+            default=0.001,
+            show_default=True,
+            type=Finite(MIN_DT, MAX_DT),
+            help="time step of the simulation, seconds (the units' time constant is 0.04 s)",
+        ),
         click.option(
             "--out",
             required=True,
             type=click.Path(file_okay=False, path_type=Path),
-            help="output folder",
+            help="output folder (created if missing; a folder holding another command's "
+            "results is refused)",
         ),
     ]
     for option in reversed(options):
         function = option(function)
     return function
+
+
+def _options(ctx, lesion) -> dict:
+    """The command's options for the output manifest (the lesion in its combined form)."""
+    return dict(ctx.params, lesions=str(lesion))
+
+
+def _save_figure(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    from neurorat._atomic import atomic_path
+
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    return path
+
+
+def _run(experiment, *args, **kwargs):
+    """Simulate; a lesion the run refuses (a window outside it) is a usage error."""
+    from neurorat import _interrupt
+    from neurorat.lesion import LesionError
+
+    try:
+        result = experiment(*args, **kwargs)
+    except LesionError as error:
+        raise click.BadParameter(str(error), param_hint="'--lesion'") from None
+    _interrupt.check()  # a signal swallowed inside XLA stops the command before it writes
+    return result
 
 
 @click.command("selection")
@@ -76,59 +137,81 @@ def _common(function):
 def selection(ctx, variant, channels, dopamine, lesions, dt, out):
     """Run the standard five-phase selection experiment; write selection.nc and selection.png
     and print the phase-end GPi output and the selected channel of each phase."""
-    import matplotlib
+    written = []
+    with interruptible(lambda: kept_files(out, written)):
+        from neurorat.experiments import selection as experiments
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+        steps = len(experiments.PHASES) * round(experiments.PHASE_DURATION / dt)
+        circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions, dt,
+                                              steps, "the selection experiment")  # fmt: skip
+        prepare_output(out, "selection", _options(ctx, lesion))
+        jax_setup()
+        import matplotlib
 
-    from neurorat.experiments.selection import format_phase_table, phase_table, standard_experiment
-    from neurorat.experiments.selection_plots import plot_selection
-    from neurorat.recording import save
+        matplotlib.use("Agg")
 
-    circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions)
-    ds = standard_experiment(variant, channels, dopamine, lesion, dt, circuit=circuit)
-    out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "selection.nc")
-    fig, _ = plot_selection(ds)
-    fig.savefig(out / "selection.png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    click.echo(f"{variant}, {channels} channels, dopamine {dopamine:g}, lesion {lesion}")
-    click.echo(format_phase_table(phase_table(ds)))
+        from neurorat.experiments.selection_plots import plot_selection
+        from neurorat.recording import save
+
+        ds = _run(
+            experiments.standard_experiment, variant, channels, dopamine, lesion, dt,
+            circuit=circuit,
+        )  # fmt: skip
+        written.append(save(ds, out / "selection.nc"))
+        written.append(_save_figure(plot_selection(ds)[0], out / "selection.png"))
+    used = json.loads(ds.attrs["parameters"])["dopamine"]
+    click.echo(f"{variant}, {channels} channels, dopamine {used:g}, lesion {lesion}")
+    click.echo(experiments.format_phase_table(experiments.phase_table(ds)))
     click.echo(f"wrote {out / 'selection.nc'} and {out / 'selection.png'}")
 
 
 @click.command("selection-sweep")
 @_common
 @click.option(
-    "--step", default=0.05, show_default=True, type=click.FloatRange(0.0, 1.0, min_open=True)
+    "--step",
+    default=0.05,
+    show_default=True,
+    type=Finite(MIN_STEP, 1.0),
+    help="grid step of both saliences (0.05: a 21 x 21 grid)",
 )
 @click.option(
     "--duration",
     default=4.0,
     show_default=True,
-    type=click.FloatRange(min=0.0, min_open=True),
+    type=Finite(0.0, MAX_DURATION, min_open=True),
     help="seconds each salience pair is held (after 0.5 s at rest)",
 )
 @click.pass_context
 def selection_sweep(ctx, variant, channels, dopamine, lesions, dt, out, step, duration):
     """Sweep the saliences of channels 1 and 2 over a grid (one batched run); write the
     efficiency grid to sweep.nc and heat maps to sweep.png."""
-    import matplotlib
+    if duration < dt:
+        raise click.BadParameter(
+            f"{duration:g} s is shorter than one time step (--dt {dt:g} s)",
+            param_hint="'--duration'",
+        )
+    written = []
+    with interruptible(lambda: kept_files(out, written)):
+        from neurorat.experiments import selection as experiments
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+        steps = round(REST_DURATION / dt) + round(duration / dt)
+        circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions, dt,
+                                              steps, "each run of the sweep")  # fmt: skip
+        prepare_output(out, "selection-sweep", _options(ctx, lesion))
+        jax_setup()
+        import matplotlib
 
-    from neurorat.experiments.selection import efficiency_sweep
-    from neurorat.experiments.selection_plots import plot_sweep
-    from neurorat.recording import save
+        matplotlib.use("Agg")
 
-    circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions)
-    grid = efficiency_sweep(step, duration, variant, dopamine, lesion, dt=dt, circuit=circuit)
-    out.mkdir(parents=True, exist_ok=True)
-    save(grid, out / "sweep.nc")
-    fig, _ = plot_sweep(grid)
-    fig.savefig(out / "sweep.png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
+        from neurorat.experiments.selection_plots import plot_sweep
+        from neurorat.recording import save
+
+        grid = _run(
+            experiments.efficiency_sweep, step, duration, variant, dopamine, lesion, dt=dt,
+            rest_duration=REST_DURATION, circuit=circuit,
+        )  # fmt: skip
+        written.append(save(grid, out / "sweep.nc"))
+        written.append(_save_figure(plot_sweep(grid)[0], out / "sweep.png"))
     n = grid.sizes["salience_1"]
     mean = grid.efficiency.sel(channel=[1, 2]).mean().item()
     click.echo(

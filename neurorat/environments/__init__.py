@@ -8,17 +8,13 @@ Public API::
     set_lights, set_arm_rewards, lights, phase_step     pure functions for protocols
     rollout, tour, steer                scripted / open-loop runs
     plot_maze                           top-view figure
+    RLWrapper, RelightWrapper           for RL trainers: flat obs, resettable task, recall trials
 """
 
-import contextlib
-import io
+# First: Brax, with MJX's "Failed to import warp" lines dropped (see _brax_import).
+from neurorat.environments import _brax_import  # noqa: F401, I001
 
-# MuJoCo's MJX prints "Failed to import warp" on import when its optional GPU backend (NVIDIA
-# Warp) is absent; it is not used here, so keep that off the command line's output.
-with contextlib.redirect_stdout(io.StringIO()):
-    import brax.envs.base  # noqa: F401
-
-from neurorat.environments.kinematic import KinematicState  # noqa: E402
+from neurorat.environments.kinematic import KinematicState
 from neurorat.environments.maze import ARM_NAMES, Landmark, Maze, Robot, wall_segments
 from neurorat.environments.observation import Observation
 from neurorat.environments.plus_maze import DEFAULT_REWARDS, PHYSICS, PlusMaze
@@ -32,6 +28,12 @@ from neurorat.environments.task import (
     set_lights,
 )
 from neurorat.environments.vision import Vision
+from neurorat.environments.wrappers import (
+    RelightWrapper,
+    RLWrapper,
+    flatten_observation,
+    observation_layout,
+)
 
 
 def plot_maze(*args, **kwargs):
@@ -50,10 +52,14 @@ __all__ = [
     "Observation",
     "PHYSICS",
     "PlusMaze",
+    "RLWrapper",
+    "RelightWrapper",
     "Robot",
     "TaskState",
     "Vision",
+    "flatten_observation",
     "lights",
+    "observation_layout",
     "phase_step",
     "plot_maze",
     "rollout",

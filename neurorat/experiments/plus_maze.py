@@ -27,10 +27,12 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from neurorat._chunks import scan_in_chunks
 from neurorat._pytree import pytree_dataclass
+from neurorat._seeds import check_seed, check_seeds
 from neurorat.agent import BrainConfig, RatBrain
 from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
-from neurorat.lesion import Lesion
+from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr, provenance
 
 STAGES = ("pretraining", "training", "recall")
@@ -202,13 +204,14 @@ class PlusMazeExperiment:
         entries: int | None = None,
     ) -> dict:
         """Run (lesion, seed) ``pairs`` as one vmapped batch; step records and the final place
-        map as numpy arrays with a leading pair axis.
+        map as numpy arrays with a leading pair axis. Every lesion and seed is checked first
+        (:meth:`check_lesion`, :func:`~neurorat._seeds.check_seed`).
 
         The batch always has at least ``MIN_LANES`` lanes (padded with copies), because XLA
         compiles a batch of one differently: with two or more lanes every run gives bit-identical
         results whatever else is in its batch, so a study equals its runs done alone.
         """
-        pairs = [(Lesion.parse(lesion), int(seed)) for lesion, seed in pairs]
+        pairs = [(self.check_lesion(lesion), check_seed(seed)) for lesion, seed in pairs]
         if not pairs:
             raise ValueError("no (lesion, seed) pairs to run")
         n = len(pairs)
@@ -221,6 +224,14 @@ class PlusMazeExperiment:
         records |= self._final_records(final)
         return {k: v[:n] for k, v in records.items()}
 
+    def check_lesion(self, lesion) -> Lesion:
+        """``lesion`` parsed and checked against the brain's names and the protocol's length (a
+        window that would never act is refused, see :func:`neurorat.lesion.check_windows`);
+        raises :class:`~neurorat.LesionError`."""
+        dt, steps = float(self.env.control_dt), int(self.protocol.total)
+        lesion = Lesion.parse(lesion).validate(self.brain.circuit, dt)
+        return check_windows(lesion, steps * dt, dt, steps=steps, what="the plus-maze protocol")
+
     def run(
         self,
         seed: int = 0,
@@ -230,8 +241,9 @@ class PlusMazeExperiment:
         progress: bool = False,
         chunk_steps: int = 1025,
     ) -> xr.Dataset:
-        """One rat: the recording of the whole protocol (dims ``time``, ...)."""
-        lesion = Lesion.parse(lesion)
+        """One rat: the recording of the whole protocol (dims ``time``, ...). ``seed`` is an
+        integer in ``[0, 2**32 - 1]``; ``lesion`` is checked as in :meth:`check_lesion`."""
+        lesion, seed = self.check_lesion(lesion), check_seed(seed)
         records = self.run_pairs(
             [(lesion, seed)], full=full, progress=progress, chunk_steps=chunk_steps
         )
@@ -241,31 +253,32 @@ class PlusMazeExperiment:
     def run_batch(
         self, seeds, lesions, *, full: bool = False, progress: bool = False, chunk_steps: int = 1025
     ) -> xr.Dataset:
-        """Every (lesion, seed) pair as one vmapped batch; dims ``condition``, ``seed``."""
-        lesions = [Lesion.parse(x) for x in lesions]
-        seeds = [int(s) for s in seeds]
+        """Every (lesion, seed) pair as one vmapped batch; dims ``condition``, ``seed``.
+
+        ``seeds`` are distinct integers in ``[0, 2**32 - 1]``; ``lesions`` distinct lesions, each
+        checked as in :meth:`check_lesion`."""
+        lesions = [self.check_lesion(x) for x in lesions]
+        seeds = check_seeds(seeds)
+        labels = [str(x) for x in lesions]
+        for i, label in enumerate(labels):
+            if label in labels[:i]:
+                raise ValueError(f"lesion {label!r} is given twice: give each condition once")
         pairs = [(lesion, s) for lesion in lesions for s in seeds]
         records = self.run_pairs(pairs, full=full, progress=progress, chunk_steps=chunk_steps)
         return self.to_dataset(records, seeds=seeds, lesions=lesions, batched=True)
 
     def _scan(self, fn, params, carry, chunk_steps, progress):
         total = self.protocol.total
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
 
-            bar = tqdm(total=total, desc="plus maze", unit="step")
-        pieces = []
-        for begin in range(0, total, chunk_steps):
-            ks = jnp.arange(begin, min(begin + chunk_steps, total), dtype=jnp.int32)
-            carry, rec = fn(params, carry, ks)
-            pieces.append(jax.tree.map(np.asarray, rec))
-            if bar is not None:
-                stage = STAGES[int(self.protocol.stage_of(int(ks[-1])))]
-                bar.set_postfix_str(stage)
-                bar.update(len(ks))
-        if bar is not None:
-            bar.close()
+        def run_chunk(c, begin, stop):
+            return fn(params, c, jnp.arange(begin, stop, dtype=jnp.int32))
+
+        def stage(stop):
+            return STAGES[int(self.protocol.stage_of(stop - 1))]
+
+        carry, pieces = scan_in_chunks(
+            run_chunk, carry, total, chunk_steps, progress=progress, desc="plus maze", postfix=stage
+        )
         records = {k: np.concatenate([p[k] for p in pieces], axis=1) for k in pieces[0]}
         return records, carry
 
@@ -342,9 +355,13 @@ class PlusMazeExperiment:
             coords["condition"] = [str(x) for x in lesions]
             coords["seed"] = seeds
         ds = xr.Dataset(data, coords=coords)
+        used = [circuit.parameter_values(x) for x in lesions]
         ds.attrs.update(
             dt=dt,
             physics=self.physics,
+            parameters=json_attr(
+                used[0] if not batched else dict(zip(coords["condition"], used, strict=True))
+            ),
             lesion=str(lesions[0]) if not batched else json_attr([str(x) for x in lesions]),
             seed=int(seeds[0]) if not batched else json_attr(seeds),
             protocol=json_attr(dataclasses.asdict(self.protocol)),

@@ -23,9 +23,9 @@ from neurorat.circuits.selection import (
     resting_level,
     selected,
 )
-from neurorat.lesion import Lesion
+from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr
-from neurorat.simulate import simulate
+from neurorat.simulation import simulate
 
 PHASES = (
     ("rest", {}),
@@ -81,9 +81,12 @@ def standard_experiment(
     ----------
     variant, n_channels, dopamine : passed to :func:`~neurorat.circuits.basal_ganglia`
         (ignored when ``circuit`` is given), as are further ``circuit_options`` (``weights=``,
-        ``thresholds=`` ...).
+        ``thresholds=`` ...). ``dopamine`` is the circuit's default level: a lesion term
+        ``dopamine=LEVEL`` takes precedence over it (``dopamine=0.3`` with the lesion
+        ``"dopamine=0.05"`` runs, and records, 0.05).
     lesion : a lesion (string or :class:`~neurorat.Lesion`); a list or dict runs one condition
-        per entry in a single vmapped run (leading ``condition`` dim).
+        per entry in a single vmapped run (leading ``condition`` dim). A window that does not
+        overlap the 5 phases is refused (:class:`~neurorat.LesionError`) before anything runs.
     dt : time step (s).
     phase_duration : seconds per phase (1 s in the reference schedule).
     circuit : a pre-built basal ganglia circuit to run instead of building one.
@@ -93,12 +96,15 @@ def standard_experiment(
     Dataset with every nucleus (``striatum_d1`` ... ``gpi``, plus the loop for
     ``prescott2006``) over ``(condition?, time, channel)``, the input ``salience`` over
     ``(time, channel)``, a ``phase`` coordinate (1..5) on ``time`` and attrs ``variant``,
-    ``phases`` (JSON labels) and ``phase_duration``.
+    ``phases`` (JSON labels), ``phase_duration`` and ``parameters``: JSON of the parameters the
+    run used, ``{"dopamine": LEVEL}`` with the effective level (per condition for a list or dict
+    of lesions, as in :func:`~neurorat.simulate`).
     """
     if circuit is None:
         circuit = basal_ganglia(n_channels, dopamine, variant, **circuit_options)
     n_channels = circuit.inputs["salience"].size
     salience, phase = standard_schedule(n_channels, dt, phase_duration)
+    _check_lesions(circuit, lesion, salience.shape[0], dt, "the selection experiment")
     ds = simulate(circuit, {"salience": salience}, dt, lesion=lesion)
     ds["salience"] = (("time", "channel"), salience)
     ds = ds.assign_coords(phase=("time", phase))
@@ -188,11 +194,16 @@ def efficiency_sweep(
     needed by ``prescott2006``, whose loop settles slowly near its switching boundary (after
     2 s GPi still drifts by 1.6e-2 per 100 ms at c = (0.15, 0.25)); ``drift`` reports it.
 
+    ``dopamine`` and ``lesion`` are as in :func:`standard_experiment` (a ``dopamine=LEVEL``
+    lesion term takes precedence; a window must overlap the ``rest_duration + duration`` of each
+    run, counted from its start).
+
     Returns
     -------
     Dataset with ``efficiency`` and ``gpi`` over ``(salience_1, salience_2, channel)``,
     ``resting_level`` over ``channel`` and ``drift`` over ``(salience_1, salience_2)`` (the
-    largest change of any channel's GPi output over the last 100 ms: a convergence check).
+    largest change of any channel's GPi output over the last 100 ms: a convergence check), and
+    attrs including ``parameters`` (JSON: ``{"dopamine": LEVEL}``, the level the run used).
     """
     if not 0 < step <= 1:
         raise ValueError(f"step must lie in (0, 1], got {step}")
@@ -206,6 +217,7 @@ def efficiency_sweep(
     n_hold = int(round(duration / dt))
     if n_rest < 1 or n_hold < 1:
         raise ValueError("rest_duration and duration must each be at least one step dt")
+    _check_lesions(circuit, lesion, n_rest + n_hold, dt, "each run of the sweep")
     c1, c2 = (a.ravel() for a in np.meshgrid(levels, levels, indexing="ij"))
     pairs = np.zeros((c1.size, n_channels), np.float32)
     pairs[:, 0], pairs[:, 1] = c1, c2
@@ -245,6 +257,19 @@ def efficiency_sweep(
         experiment="two-channel efficiency sweep (Prescott et al. 2006)",
     )
     return out
+
+
+def _check_lesions(circuit, lesion, steps: int, dt: float, what: str) -> None:
+    """Validate each lesion's names and refuse windows outside the run, before simulating."""
+    if isinstance(lesion, dict):
+        lesions = list(lesion.values())
+    elif isinstance(lesion, list | tuple):
+        lesions = list(lesion)
+    else:
+        lesions = [lesion]
+    for each in lesions:
+        each = Lesion.parse(each).validate(circuit, dt)
+        check_windows(each, steps * dt, dt, steps=steps, what=what)
 
 
 def _phase_ends(ds) -> list[int]:

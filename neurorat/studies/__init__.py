@@ -2,13 +2,17 @@
 
 Public API::
 
-    study(protocol, conditions, seeds, physics="kinematic", *, out=None, batch_size=16, ...)
-    plan_study(...) -> StudyPlan       validate and size a study without running it
-    run_study(plan)                    run a plan
+    study(protocol, conditions, seeds=None, physics="kinematic", *, out=None, batch_size=16,
+          scheduler=None, ...)
+    plan_study(...) -> StudyPlan       validate and size a study without running it (lazily)
+    run_study(plan, scheduler=None)    run a plan (refused when it does not fit in memory/disk)
     load_study(path)                   read DIR/study.nc
     StudyError                         a misconfigured study or a mismatched output folder
 
-The user's guide is ``docs/lesions.md``.
+Seeds are a count (``20``), a ``range``, a list, or text ``"20"``, ``"1000-1099"``,
+``"3,5,8"``. ``scheduler`` (a Dask scheduler address, ``distributed.Client`` or cluster) runs
+the batches as Dask tasks (:mod:`neurorat.studies.distributed`, imported only then). The user's
+guides are ``docs/lesions.md`` and ``docs/scaling.md``.
 """
 
 from neurorat.studies.core import (

@@ -24,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from neurorat._names import nearest, unknown_name_message
-from neurorat.lesion import Lesion, LesionError
+from neurorat.lesion import Lesion, check_windows
 
 PHYSICS = ("kinematic", "brax")
 RECORDING_PREFIX = "rec_"
@@ -87,6 +87,10 @@ class StudyProtocol:
     key_metrics: tuple[str, ...] = ()
     coords: dict[str, list] = {}
     recording_bytes_per_step: int = 0
+    trace_bytes_per_step: int = 0
+    """Memory one lane of a running batch holds per step without ``record`` (its traces)."""
+    extra_values: int = 0
+    """Numbers per run besides the scalar metrics (the per-run arrays)."""
     physics: str = "none"
     circuit = None
     dt: float = 1.0
@@ -96,6 +100,17 @@ class StudyProtocol:
     def duration(self) -> float:
         """Simulated seconds of one run."""
         return self.steps_per_run * self.dt
+
+    @property
+    def run_bytes(self) -> int:
+        """Bytes of one run's metrics (8 per number, and its coordinates), without recording:
+        a bound on what it takes in a batch file, in study.nc and in memory."""
+        return 8 * (len(self.metric_docs) + self.extra_values) + 256
+
+    def lane_bytes(self, record: bool) -> int:
+        """Memory one lane of a running batch holds (its recording with ``record``)."""
+        per_step = self.recording_bytes_per_step if record else self.trace_bytes_per_step
+        return self.steps_per_run * per_step
 
     def parameters(self) -> dict:
         """Everything that defines a run besides lesion and seed (JSON-able)."""
@@ -112,23 +127,9 @@ class StudyProtocol:
 
     def validate_lesion(self, lesion: Lesion) -> None:
         """Check ``lesion`` against the circuit and the run length; :class:`LesionError`."""
-        lesion.validate(self.circuit)
-        for term in lesion.terms:
-            if not term.has_window:
-                continue
-            start, stop = term.window_seconds(self.dt)
-            if start >= self.duration - 1e-12:
-                hint = ""
-                if term.unit == "s" and term.start is not None and term.start < self.steps_per_run:
-                    steps = dataclasses.replace(term, unit="steps")
-                    hint = f"; did you mean {str(steps)!r} (a window in control steps)?"
-                raise LesionError(
-                    f"the window of {str(term)!r} starts at {start:g} s, at or after the end of "
-                    f"the {self.name} protocol ({self.duration:g} s = {self.steps_per_run} steps "
-                    f"of {self.dt:g} s): the lesion would never act{hint}"
-                )
-            if stop <= 0:
-                raise LesionError(f"the window of {str(term)!r} ends before the run starts")
+        lesion.validate(self.circuit, self.dt)
+        check_windows(lesion, self.duration, self.dt, steps=self.steps_per_run,
+                      what=f"the {self.name} protocol")  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------- plus maze
@@ -237,6 +238,8 @@ class PlusMazeStudy(StudyProtocol):
     key_metrics = PLUS_MAZE_KEY_METRICS
     coords = {"arm": ["east", "north", "west", "south"], "visit": [1, 2, 3, 4]}
     recording_bytes_per_step = 1100  # a full recording: ~11 MB per 10,250-step run
+    trace_bytes_per_step = 200  # 16 lanes of 10,250 steps: ~30 MB without record
+    extra_values = 12  # recall_order, pretraining_order, arm_reward
 
     def __init__(self, physics: str, options=None):
         from neurorat.experiments.plus_maze import PlusMazeProtocol
@@ -322,6 +325,7 @@ class SelectionStudy(StudyProtocol):
         "phase_duration": 1.0,
     }
     recording_bytes_per_step = 150  # five nuclei and the salience, 6 channels, float32
+    trace_bytes_per_step = 150  # the experiment records every run to measure it
 
     def __init__(self, physics: str, options=None):
         from neurorat.circuits.basal_ganglia import basal_ganglia, check_variant
@@ -351,8 +355,9 @@ class SelectionStudy(StudyProtocol):
         from neurorat.experiments.selection import phase_table, standard_experiment
 
         o = self.options
+        lesions = {f"run{i}": lesion for i, (lesion, _) in enumerate(pairs)}  # repeats allowed
         ds = standard_experiment(
-            o["variant"], o["n_channels"], o["dopamine"], [lesion for lesion, _ in pairs],
+            o["variant"], o["n_channels"], o["dopamine"], lesions,
             o["dt"], phase_duration=o["phase_duration"], circuit=self.circuit,
         )  # fmt: skip
         table = phase_table(ds)

@@ -14,8 +14,10 @@ process is removed when the study is resumed.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +37,138 @@ FIXED = ("format", "protocol", "physics", "parameters", "record")
 def lesion_key(lesion) -> str:
     """An exact, hashable identity of a lesion (its terms with full-precision numbers)."""
     return json.dumps([[t.target, t.value, t.start, t.stop, t.unit] for t in lesion.terms])
+
+
+class SeedChain(Sequence):
+    """Seeds as consecutive parts (``range`` objects and tuples), so the union of the seeds of
+    several calls stays as small as the ranges it is made of."""
+
+    def __init__(self, parts):
+        self.parts = tuple(parts)
+        self._lookup = [p if isinstance(p, range) else frozenset(p) for p in self.parts]
+        self._len = sum(len(p) for p in self.parts)
+
+    def __len__(self):
+        return self._len
+
+    def __iter__(self):
+        return itertools.chain.from_iterable(self.parts)
+
+    def __contains__(self, seed):
+        return any(seed in part for part in self._lookup)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return list(self)[index]
+        index = range(self._len)[index]  # IndexError and negative indices as for a list
+        for part in self.parts:
+            if index < len(part):
+                return part[index]
+            index -= len(part)
+        raise IndexError(index)  # pragma: no cover
+
+    def __repr__(self):
+        return f"SeedChain({list(self.parts)!r})"
+
+
+def _parts(seeds) -> list:
+    if isinstance(seeds, SeedChain):
+        return list(seeds.parts)
+    return [seeds if isinstance(seeds, range) else tuple(seeds)]
+
+
+def _minus(part, other) -> list:
+    """The seeds of ``part`` that are not in ``other``, as parts (ranges stay ranges)."""
+    if isinstance(part, range) and part.step == 1:
+        if isinstance(other, range) and other.step == 1:
+            low, high = max(part.start, other.start), min(part.stop, other.stop)
+            if low >= high:
+                return [part]
+            return [range(part.start, low), range(high, part.stop)]
+        if not isinstance(other, range):  # cut the range at the listed seeds inside it
+            pieces, start = [], part.start
+            for seed in sorted(s for s in other if s in part):
+                pieces.append(range(start, seed))
+                start = seed + 1
+            return [*pieces, range(start, part.stop)]
+    return [tuple(s for s in part if s not in other)]
+
+
+def _join(parts):
+    """Parts without empty ones, neighbouring ranges and tuples merged; one part as itself (a
+    ``range``, or a ``list``), several as a :class:`SeedChain`."""
+    out = []
+    for part in parts:
+        if not len(part):
+            continue
+        last = out[-1] if out else None
+        if (isinstance(part, range) and isinstance(last, range) and part.step == last.step == 1
+                and last.stop == part.start):  # fmt: skip
+            out[-1] = range(last.start, part.stop)
+        elif not isinstance(part, range) and last is not None and not isinstance(last, range):
+            out[-1] = last + tuple(part)
+        else:
+            out.append(part)
+    if len(out) == 1:
+        return out[0] if isinstance(out[0], range) else list(out[0])
+    return SeedChain(out)
+
+
+def merge_seeds(old, new):
+    """``old``'s seeds, then those of ``new`` that ``old`` lacks; ranges stay ranges (a study
+    grown from 20 to 40 seeds is ``range(40)``, never a list of 40 numbers)."""
+    old_parts = _parts(old)
+    added = []
+    for part in _parts(new):
+        pieces = [part]
+        for other in old_parts:
+            pieces = [piece for p in pieces for piece in _minus(p, other)]
+        added.extend(pieces)
+    return _join(old_parts + added)
+
+
+def encode_seeds(seeds):
+    """The JSON form of a study's seeds: a ``range`` is ``{"start": a, "stop": b}`` (``b``
+    excluded, as in Python; ``"step"`` when it is not 1), a list is a list of ints, and a
+    :class:`SeedChain` is a list of its parts (ints and ranges)."""
+
+    def one(part):
+        if isinstance(part, range):
+            out = {"start": part.start, "stop": part.stop}
+            return out if part.step == 1 else {**out, "step": part.step}
+        return [int(s) for s in part]
+
+    if isinstance(seeds, SeedChain):
+        encoded = [one(p) for p in seeds.parts]
+        return [x for e in encoded for x in (e if isinstance(e, list) else [e])]
+    return one(seeds)
+
+
+def decode_seeds(value, where="") -> Sequence[int]:
+    """The seeds :func:`encode_seeds` wrote (a plain list, as older manifests have, included)."""
+
+    def bad():
+        return StudyError(f"cannot read the seeds of {where or 'a manifest'}: {value!r}")
+
+    def one(item):
+        if isinstance(item, dict):
+            try:
+                return range(int(item["start"]), int(item["stop"]), int(item.get("step", 1)))
+            except (KeyError, TypeError, ValueError):
+                raise bad() from None
+        if isinstance(item, bool) or not isinstance(item, int):
+            raise bad()
+        return (item,)
+
+    if isinstance(value, dict):
+        seeds = one(value)
+    elif isinstance(value, list):
+        seeds = _join([one(item) for item in value])
+    else:
+        raise bad()
+    if not len(seeds):
+        raise bad()
+    return seeds
 
 
 def read_manifest(out: Path) -> dict | None:
@@ -106,8 +240,9 @@ def merge_manifest(existing: dict | None, new: dict, out: Path) -> dict:
                 "folder"
             )
         conditions[name] = entry
-    seeds = list(existing["seeds"]) + [s for s in new["seeds"] if s not in existing["seeds"]]
-    return {**existing, "conditions": conditions, "seeds": seeds}
+    where = Path(out) / MANIFEST
+    seeds = merge_seeds(decode_seeds(existing["seeds"], where), decode_seeds(new["seeds"], where))
+    return {**existing, "conditions": conditions, "seeds": encode_seeds(seeds)}
 
 
 def write_manifest(out: Path, manifest: dict) -> Path:
@@ -164,8 +299,11 @@ def write_batch(out: Path, ds: xr.Dataset) -> Path:
 
 def read_batches(out: Path) -> dict:
     """Every finished run in ``out``: ``(lesion_key, seed) -> (batch Dataset, run index)``."""
+    from neurorat import _interrupt
+
     runs = {}
     for path in batch_files(out):
+        _interrupt.check()
         try:
             ds = load(path)
         except Exception as error:  # a damaged file names itself
@@ -198,9 +336,12 @@ def result_path(out: Path) -> Path:
 
 
 def ensure_folder(out: Path) -> Path:
-    """Create ``out`` (and parents)."""
+    """Create ``out`` (and parents); :class:`StudyError` when it cannot be created or written."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise StudyError(f"cannot write the study into {out}: {error.strerror or error}") from None
     if not os.access(out, os.W_OK):
-        raise StudyError(f"cannot write to {out}")
+        raise StudyError(f"cannot write the study into {out}: permission denied")
     return out

@@ -113,7 +113,7 @@ def test_summarize_groups_table(tmp_path):
     hip = next(r for r in rows if r["condition"] == "hippocampus" and r["metric"] == "time_to_goal")
     assert math.isclose(float(hip["mean"]), float(ttg["mean"].sel(condition="hippocampus")),
                         rel_tol=1e-5)  # fmt: skip
-    assert rows[0]["p_value"] == "nan"
+    assert rows[0]["p_value"] == "" and rows[0]["effect_size"] == ""  # the control row
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.csv"]  # no temp file left
     text = format_summary(s)
     assert "hippocampus" in text and "95% CI" in text

@@ -9,7 +9,7 @@ import scipy.optimize
 from neurorat.circuits import basal_ganglia
 from neurorat.circuits.basal_ganglia import THRESHOLDS, VARIANTS
 from neurorat.experiments.selection import standard_experiment
-from neurorat.simulate import simulate
+from neurorat.simulation import simulate
 
 EPS = dict(d1=0.2, d2=0.2, stn=-0.25, gpe=-0.2, gpi=-0.2)  # Gurney et al. 2001, part II
 

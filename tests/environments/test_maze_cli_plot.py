@@ -26,6 +26,23 @@ def test_maze_command_writes_png(tmp_path):
     assert path.exists() and path.stat().st_size > 10_000
     assert str(path) in result.output
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert '"command": "maze"' in (tmp_path / "out" / "neurorat.json").read_text()
+
+
+def test_maze_command_checks_its_folder_before_drawing(tmp_path, monkeypatch):
+    import neurorat.environments
+
+    def boom(*args, **kwargs):
+        raise AssertionError("drew despite a bad --out")
+
+    monkeypatch.setattr(neurorat.environments, "PlusMaze", boom)
+    (tmp_path / "file").write_text("x")
+    result = CliRunner().invoke(maze, ["--out", str(tmp_path / "file" / "sub")])
+    assert result.exit_code == 2 and "is a file, not a folder" in result.output
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "recording.nc").write_bytes(b"a plus-maze run")
+    result = CliRunner().invoke(maze, ["--out", str(tmp_path / "run")])
+    assert result.exit_code == 2 and "holds the results of 'neurorat run'" in result.output
 
 
 def test_maze_command_rejects_unknown_physics(tmp_path):

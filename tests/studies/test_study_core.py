@@ -12,7 +12,7 @@ import neurorat
 from neurorat.experiments.plus_maze import PlusMazeExperiment
 from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
 from neurorat.lesion import Lesion, LesionError
-from neurorat.studies import StudyError, core, plan_study, study
+from neurorat.studies import StudyError, core, plan_study, store, study
 from neurorat.studies.protocols import _plus_maze_experiment, flatten_plus_maze_metrics
 
 TINY = {"pretraining": 100, "training": 100, "recall": 100}
@@ -162,7 +162,7 @@ def test_changed_configuration_is_refused_and_additions_allowed(tmp_path, monkey
     ds = tiny({"sham": "sham"}, 3, out=out)  # one more seed: only it runs (padded to 2 lanes)
     assert {seed for _, seed in pairs} == {2}
     assert list(ds.seed.values) == [0, 1, 2]
-    assert json.loads((out / "manifest.json").read_text())["seeds"] == [0, 1, 2]
+    assert json.loads((out / "manifest.json").read_text())["seeds"] == {"start": 0, "stop": 3}
 
 
 def no_simulation(monkeypatch):
@@ -220,10 +220,62 @@ def test_plan_counts_work_and_names_groups():
     assert list(plan.conditions) == ["sham", "no-amy", "stn@1.0:2.0", "intact"]
     assert str(plan.conditions["no-amy"]) == "amygdala"
     assert plan.control == "sham" and plan.control_is_sham
-    assert len(plan.todo) == 15  # 'intact' is the same lesion as 'sham': its runs are shared
+    assert plan.n_todo == 15  # 'intact' is the same lesion as 'sham': its runs are shared
     assert plan.n_batches == 4 and plan.lanes == 4
     assert plan.steps_left == 4 * 4 * 300
     text = plan.describe()
     assert "4 conditions x 5 seeds" in text and "4 batches" in text
     no_sham = plan_study("plus-maze", ["stn", "gpe"], 2, protocol_options=TINY)
     assert no_sham.control == "stn" and "no sham condition" in no_sham.describe()
+
+
+def test_seed_sets_stay_ranges_when_merged_and_old_lists_are_read():
+    merge, encode, decode = store.merge_seeds, store.encode_seeds, store.decode_seeds
+    assert merge(range(20), range(40)) == range(40)  # a study grown from 20 to 40 seeds
+    assert merge(range(100), range(50, 10**9)) == range(10**9)
+    assert merge([3, 5], [5, 8]) == [3, 5, 8]
+    chain = merge(range(100, 200), range(0, 300))
+    assert list(chain) == [*range(100, 200), *range(100), *range(200, 300)]
+    assert 150 in chain and 300 not in chain and chain[100] == 0 and len(chain) == 300
+    cut = merge([7, 1000], range(10**6))  # a range cut at the listed seeds, never expanded
+    assert len(cut) == 10**6 and all(isinstance(p, range) for p in cut.parts[1:])
+    assert encode(range(5, 10)) == {"start": 5, "stop": 10}
+    assert encode(merge(range(10), [3, 50])) == [{"start": 0, "stop": 10}, 50]
+    for seeds in (range(5, 10), [4, 2, 9], chain, cut):
+        assert list(decode(json.loads(json.dumps(encode(seeds))))) == list(seeds)
+    assert decode([0, 1, 2]) == [0, 1, 2]  # the manifests of older versions
+    with pytest.raises(StudyError, match="cannot read the seeds"):
+        decode({"start": "a"})
+
+
+def test_a_huge_study_is_planned_lazily_and_refused_before_any_work(monkeypatch, tmp_path):
+    no_simulation(monkeypatch)
+    plan = plan_study("plus-maze", ["sham", "amygdala"], 10**8, protocol_options=TINY,
+                      out=tmp_path / "huge")  # fmt: skip
+    assert plan.seeds == range(10**8) and plan.n_todo == 2 * 10**8
+    assert plan.manifest["seeds"] == {"start": 0, "stop": 10**8}
+    first = next(plan.batches())
+    assert [seed for _, seed in first] == list(range(16))
+    assert plan.estimate_memory() > 10**11 and plan.estimate_disk() > 10**11
+    assert "to run: 200,000,000 runs" in plan.describe()
+    monkeypatch.setattr(core, "available_memory", lambda: 8 * 10**9)
+    with pytest.raises(StudyError, match=r"refusing the study: 2 conditions x 100,000,000 seeds"
+                       r".*of memory \(available: 8\.0 GB\)"):  # fmt: skip
+        core.run_study(plan)
+    assert not (tmp_path / "huge").exists()
+
+
+@pytest.mark.parametrize(
+    "seeds, message",
+    [
+        ("5-2", "runs backwards"),
+        (2**32 + 1, "the last seed 4294967296 is outside"),
+        (range(2**32 - 1, 2**32 + 1), "outside"),
+        ("1,x", "cannot read seeds 'x'"),
+        (1.5, "count or a list"),
+    ],
+)
+def test_bad_seeds_are_refused(seeds, message, monkeypatch):
+    no_simulation(monkeypatch)
+    with pytest.raises(StudyError, match=message):
+        plan_study("plus-maze", ["sham"], seeds, protocol_options=TINY)

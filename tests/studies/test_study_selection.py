@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+import xarray as xr
 
-from neurorat.studies import StudyError, study
+from neurorat.studies import StudyError, core, study
 
 
 @pytest.fixture(scope="module")
@@ -42,3 +45,21 @@ def test_selection_study_records_and_validates(tmp_path):
         study("selection", ["sham"], 1, protocol_options={"dopamin": 0.3})
     with pytest.raises(StudyError, match="unknown physics"):
         study("selection", ["sham"], 1, physics="mujoco")
+
+
+def test_seed_text_and_resuming_without_seeds(tmp_path, monkeypatch):
+    out = tmp_path / "s"
+    options = {"phase_duration": 0.05}
+    ds = study("selection", ["sham", "stn"], "1000-1002", progress=False, out=out,
+               protocol_options=options)  # fmt: skip
+    assert ds.seed.values.tolist() == [1000, 1001, 1002]
+    assert json.loads((out / "manifest.json").read_text())["seeds"] == {"start": 1000,
+                                                                         "stop": 1003}  # fmt: skip
+    # an older version's manifest lists its seeds; a resume without seeds takes them
+    manifest = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").write_text(json.dumps({**manifest, "seeds": [1000, 1001, 1002]}))
+    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    again = study("selection", ["sham", "stn"], progress=False, out=out, protocol_options=options)
+    xr.testing.assert_identical(again.drop_attrs(), ds.drop_attrs())
+    with pytest.raises(StudyError, match="given twice"):
+        study("selection", ["sham"], "3,5,3", progress=False, protocol_options=options)

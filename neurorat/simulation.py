@@ -10,9 +10,11 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from neurorat._chunks import scan_in_chunks
 from neurorat._names import unknown_name_message
+from neurorat._seeds import SeedError, check_seed, check_seeds
 from neurorat.circuits.circuit import Circuit, CircuitError, check_dt
-from neurorat.lesion import Lesion
+from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr, provenance
 
 
@@ -41,11 +43,17 @@ def simulate(
     dt : time step in seconds.
     duration : run length in seconds when inputs are constants (or absent).
     lesion : a :class:`~neurorat.Lesion` or its string form; a list (or dict name -> lesion)
-        runs one vmapped condition per entry, labelled by a leading ``condition`` dim.
-    record : names of populations (or inputs) to record; default all.
-    seed : noise seed; a sequence gives a leading ``seed`` dim (one vmapped run per seed).
+        runs one vmapped condition per entry, labelled by a leading ``condition`` dim (a list's
+        labels are the lesion strings, so two entries that are the same lesion, such as
+        ``["sham", "intact"]``, are refused: use a dict to label repeats). A window that would
+        never act in the run is refused (see :func:`neurorat.lesion.check_windows`).
+    record : names of populations (or inputs) to record, each once; default all.
+    seed : noise seed, an integer in ``[0, 2**32 - 1]``; a sequence of distinct seeds gives a
+        leading ``seed`` dim (one vmapped run per seed). Anything else (``1.5``, ``True``,
+        ``2**32``, ``-1``) is refused (:class:`~neurorat._seeds.SeedError`).
     batch_dim : name of the leading batch axis of ``inputs`` (e.g. ``"trial"``).
-    params : a :class:`~neurorat.circuits.CircuitParams` to use instead of the defaults.
+    params : a :class:`~neurorat.circuits.CircuitParams` to use instead of the defaults
+        (it holds its own lesion, so it cannot be combined with ``lesion=``).
     progress : show a progress bar (the scan runs in chunks).
     chunk_steps : steps per compiled chunk (default: the whole run, or 5000 with progress).
 
@@ -54,30 +62,40 @@ def simulate(
     Dataset with one variable per recorded name, dims ``(condition?, seed?, batch?, time,
     <unit dim>)``, ``time`` in seconds (the end of each step), and attrs ``dt``, ``lesion``,
     ``parameters``, ``circuit`` and provenance. Spiking populations add ``<name>_spikes``.
+    ``parameters`` is JSON of the circuit parameters the run actually used: the defaults with
+    the lesion's parameter terms applied (``{"dopamine": 0.05}`` for ``lesion="dopamine=0.05"``),
+    or those of ``params=``; with a list or dict of lesions, a dict condition label -> its
+    parameters. (``structure`` keeps the circuit's definition, with its default parameters.)
     """
     dt = check_dt(dt)
     xs, n_steps, n_batch = _prepare_inputs(circuit, inputs, dt, duration, batch_dim)
     record = _prepare_record(circuit, record)
+    seed, seeds = _prepare_seeds(seed)
 
     conditions, names = _conditions(lesion)
-    if params is not None and conditions is not None:
-        raise ValueError("give either params= or a list of lesions, not both")
-    seeds = None if isinstance(seed, int | np.integer) else [int(s) for s in seed]
-    if seeds is not None and not seeds:
-        raise ValueError("seed must be an integer or a non-empty sequence of integers")
+    if params is not None and (conditions is not None or not Lesion.parse(lesion).is_sham):
+        raise ValueError(
+            "give either params= or lesion=, not both: params= already holds its lesion "
+            "(build it with circuit.params(lesion, dt=dt))"
+        )
 
     if params is None:
         lesions = conditions if conditions is not None else [Lesion.parse(lesion)]
         for each in lesions:
-            each.validate(circuit)
+            each.validate(circuit, dt)
+            check_windows(each, n_steps * dt, dt, steps=n_steps, what="the simulation")
         entries = max(circuit.lesion_table(each, dt)[0].shape[1] for each in lesions)
         stacked = [circuit.params(each, dt=dt, entries=entries) for each in lesions]
         params = stacked[0] if conditions is None else _stack(stacked)
+        used = [circuit.parameter_values(each) for each in lesions]
+        used = used[0] if conditions is None else dict(zip(names, used, strict=True))
+    else:
+        used = {k: np.asarray(v).tolist() for k, v in params.parameters.items()}
 
     fn = _runner(
         circuit, dt, tuple(record), n_batch is not None, seeds is not None, conditions is not None
     )
-    keys = [jax.random.PRNGKey(s) for s in (seeds or [int(seed)])]
+    keys = [jax.random.PRNGKey(s) for s in (seeds or [seed])]
     init = jax.vmap(lambda k: circuit.initial_state(k))(jnp.stack(keys))
     if seeds is None:
         init = jax.tree.map(lambda a: a[0], init)
@@ -88,24 +106,16 @@ def simulate(
     state = init
 
     time_axis = 1 if n_batch is not None else 0
-    chunk = chunk_steps or (5000 if progress else n_steps)
-    chunk = max(1, min(int(chunk), n_steps))
-    pieces: dict[str, list[np.ndarray]] = {k: [] for k in record}
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
 
-        bar = tqdm(total=n_steps, desc=f"simulate {circuit.name}", unit="step")
-    for begin in range(0, n_steps, chunk):
-        stop = min(begin + chunk, n_steps)
+    def run_chunk(s, begin, stop):
         x = {k: jax.lax.slice_in_dim(v, begin, stop, axis=time_axis) for k, v in xs.items()}
-        state, out = fn(params, state, x)
-        for k in record:
-            pieces[k].append(np.asarray(out[k]))
-        if bar is not None:
-            bar.update(stop - begin)
-    if bar is not None:
-        bar.close()
+        s, out = fn(params, s, x)
+        return s, {k: out[k] for k in record}
+
+    chunk = chunk_steps or (5000 if progress else n_steps)
+    state, pieces = scan_in_chunks(
+        run_chunk, state, n_steps, chunk, progress=progress, desc=f"simulate {circuit.name}"
+    )
 
     batch_dims = []
     coords: dict[str, object] = {}
@@ -122,7 +132,7 @@ def simulate(
     coords["time"] = ("time", (np.arange(n_steps) + 1) * dt, {"units": "s"})
     data_vars = {}
     for name in record:
-        values = np.concatenate(pieces[name], axis=t_axis)
+        values = np.concatenate([p[name] for p in pieces], axis=t_axis)
         dim, unit_coords = _unit_dim(circuit, name)
         data_vars[name] = ((*batch_dims, "time", dim), values)
         if unit_coords is not None:
@@ -132,10 +142,10 @@ def simulate(
         dt=dt,
         duration=n_steps * dt,
         lesion=str(Lesion.parse(lesion)) if conditions is None else json_attr(names),
-        seed=int(seed) if seeds is None else json_attr(seeds),
+        seed=seed if seeds is None else json_attr(seeds),
         circuit=circuit.name,
         structure=json_attr(circuit.to_dict()),
-        parameters=json_attr({k: v.default for k, v in circuit.parameters.items()}),
+        parameters=json_attr(used),
         **provenance(),
     )
     return ds
@@ -253,8 +263,19 @@ def _prepare_record(circuit, record):
     for name in record:
         if name not in available and name not in spiking:
             raise CircuitError(unknown_name_message("population", name, available + spiking))
+        if name in out:
+            raise ValueError(f"record names {name!r} twice: give each population once")
         out.append(name)
     return out
+
+
+def _prepare_seeds(seed):
+    """``(seed, None)`` for one seed, ``(None, seeds)`` for a sequence; checked (never wraps)."""
+    if isinstance(seed, list | tuple | range | np.ndarray) and np.ndim(seed) == 1:
+        if len(seed) == 0:
+            raise SeedError("seed must be an integer or a non-empty sequence of integers")
+        return None, check_seeds(seed)
+    return check_seed(seed), None
 
 
 def _conditions(lesion):
@@ -266,7 +287,16 @@ def _conditions(lesion):
         if not lesion:
             raise ValueError("the list of lesions is empty")
         parsed = [Lesion.parse(v) for v in lesion]
-        return parsed, [str(v) for v in parsed]
+        names = [str(v) for v in parsed]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                j = names.index(name)
+                raise ValueError(
+                    f"lesions {str(lesion[j])!r} and {str(lesion[i])!r} (entries {j} and {i}) are the same "
+                    f"lesion {name!r}: give each condition once, or a dict name -> lesion to "
+                    "label repeats"
+                )
+        return parsed, names
     return None, None
 
 

@@ -1,0 +1,138 @@
+"""Brax's PPO trained on the plus maze, next to the rat brain's reward rate in the same task.
+
+The policy sees what the rat senses (the flat `Observation`, via `RLWrapper`) in the very
+environment of the brain's experiment (`PlusMazeExperiment().env`: its maze, control step and
+per-seed reward mapping), with the recall stage's trials (`RelightWrapper`: all lights relit on
+return to the centre). Both are scored as reward per minute of simulated time: PPO over its
+evaluation episodes, the brain over its recall stage (after pre-training and guided training).
+
+    python examples/ppo_plus_maze.py --out out/ppo_plus_maze.png     # ~1.5 min, 2-core CPU
+    python examples/ppo_plus_maze.py --small --out /tmp/ppo          # tests: tiny (PNG inside)
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # XLA's C++ log (cache-loading noise)
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import click  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+FULL = {"timesteps": 1_000_000, "envs": 64, "episode": 600, "evals": 11, "seeds": 3}
+SMALL = {"timesteps": 2_000, "envs": 4, "episode": 50, "evals": 2, "seeds": 2}
+
+
+def brain_reward_rate(seeds, protocol) -> np.ndarray:
+    """Reward per minute of simulated time in the recall stage, per seed, of the intact brain."""
+    from neurorat.experiments.plus_maze import PlusMazeExperiment
+
+    experiment = PlusMazeExperiment("kinematic", protocol)
+    reward = experiment.run_pairs([(None, seed) for seed in seeds])["reward"]  # (seed, step)
+    recall = protocol.stage_of(np.arange(protocol.total)) == 2
+    minutes = recall.sum() * experiment.env.control_dt / 60
+    return reward[:, recall].sum(axis=1) / minutes
+
+
+def train_ppo(size: dict, seed: int = 0):
+    """PPO on the brain's environment; returns (env steps, mean reward per eval episode), dt."""
+    from brax.training.agents.ppo import networks as ppo_networks
+    from brax.training.agents.ppo import train as ppo
+
+    from neurorat.environments import RelightWrapper, RLWrapper
+    from neurorat.experiments.plus_maze import PlusMazeExperiment
+
+    maze_env = PlusMazeExperiment("kinematic").env
+    network = functools.partial(
+        ppo_networks.make_ppo_networks,
+        policy_hidden_layer_sizes=(64, 64),
+        value_hidden_layer_sizes=(64, 64),
+    )
+    curve = []
+    ppo.train(
+        RLWrapper(RelightWrapper(maze_env)),
+        num_timesteps=size["timesteps"],
+        num_envs=size["envs"],
+        episode_length=size["episode"],
+        num_evals=size["evals"],
+        num_eval_envs=size["envs"],
+        unroll_length=20,
+        batch_size=size["envs"],
+        num_minibatches=4,
+        num_updates_per_batch=4,
+        discounting=0.99,
+        learning_rate=3e-4,
+        entropy_cost=1e-3,
+        normalize_observations=True,
+        network_factory=network,
+        seed=seed,
+        progress_fn=lambda step, m: curve.append((step, float(m["eval/episode_reward"]))),
+    )
+    return np.array(curve), maze_env.control_dt
+
+
+def output_file(out: Path) -> Path:
+    """``out`` itself if it names a .png, .svg or .pdf file, else ``out/ppo_plus_maze.png`` (a
+    folder); checked writable before any work (raises click.BadParameter)."""
+    from neurorat.cli._output import check_output_file
+
+    path = out if out.suffix else out / "ppo_plus_maze.png"
+    return check_output_file(path, (".png", ".svg", ".pdf"))
+
+
+def main(argv=None):
+    """Train, score the brain, plot both; returns (curve, brain rates per seed)."""
+    from neurorat.experiments.plus_maze import PlusMazeProtocol
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))
+    parser.add_argument("--out", type=Path, default=Path("out/ppo_plus_maze.png"))
+    args = parser.parse_args(argv)
+    size = SMALL if args.small else FULL
+    try:
+        path = output_file(args.out)
+    except click.BadParameter as error:
+        parser.error(error.format_message())
+    protocol = PlusMazeProtocol(60, 60, 60) if args.small else PlusMazeProtocol()
+
+    curve, dt = train_ppo(size)
+    per_minute = 60 / (size["episode"] * dt)  # episode reward -> reward per minute
+    brain = brain_reward_rate(range(size["seeds"]), protocol)
+    for step, reward in curve:
+        print(
+            f"PPO after {int(step):>9,} env steps: {reward:6.2f} per episode, "
+            f"{reward * per_minute:6.2f} per minute"
+        )
+    print(
+        f"brain, recall stage ({protocol.recall} steps after {protocol.boundaries[1]}): "
+        + ", ".join(f"{r:.2f}" for r in brain)
+        + f" per minute (mean {brain.mean():.2f})"
+    )
+
+    fig, ax = plt.subplots(figsize=(6, 3.6), layout="constrained")
+    ax.plot(curve[:, 0], curve[:, 1] * per_minute, "o-", label="PPO (Brax), evaluation episodes")
+    ax.axhline(brain.mean(), color="k", ls="--", label=f"rat brain, recall (mean of {len(brain)})")
+    ax.plot([protocol.total] * len(brain), brain, "kx", label="rat brain, each seed")
+    ax.set_xlabel("environment steps of experience")
+    ax.set_ylabel("reward per minute (simulated)")
+    per_episode = ax.secondary_yaxis(
+        "right", functions=(lambda r: r / per_minute, lambda e: e * per_minute)
+    )
+    per_episode.set_ylabel(f"reward per {size['episode']}-step episode")
+    ax.set_xscale("symlog", linthresh=max(protocol.total, 1))
+    ax.legend(fontsize=8, loc="upper left")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    print(f"wrote {path}")
+    return curve, brain
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,273 @@
+"""NeuroML 2 export of circuits (``neurorat.exchange.to_neuroml``): the files are valid NeuroML,
+read back (libNeuroML, pylems) to the circuit's populations, parameters and weights, and the
+exported GPR basal ganglia, simulated by pylems (a LEMS simulator written by others) through
+the standard five-phase experiment, gives neurorat's GPi outputs."""
+
+from __future__ import annotations
+
+import os
+
+import jax.numpy as jnp
+import lxml.etree
+import neuroml
+import neuroml.loaders
+import neuroml.utils
+import numpy as np
+import pytest
+from lems.model.model import Model
+
+from neurorat.circuits import Circuit, basal_ganglia
+from neurorat.circuits.projection import project
+from neurorat.exchange import (
+    NeuroMLError,
+    run_lems,
+    to_neuroml,
+    write_lems_selection_experiment,
+    write_lems_simulation,
+)
+from neurorat.exchange.neuroml import definitions_path
+from neurorat.experiments.selection import standard_experiment
+from neurorat.lesion import LesionError
+from neurorat.populations import LIF, LeakyIntegrator, Linear, Ramp, Rectified, Sigmoid
+from neurorat.simulation import simulate
+
+XSD = os.path.join(os.path.dirname(neuroml.__file__), "nml", "NeuroML_v2.3.1.xsd")
+
+
+def read_back(nml):
+    """The written network (libNeuroML) and the definitions' components (pylems)."""
+    doc = neuroml.loaders.read_neuroml2_file(str(nml))
+    model = Model()
+    model.import_from_file(str(definitions_path(nml)))
+    return doc.networks[0], model.resolve().fat_components
+
+
+def file_weights(network) -> dict:
+    """``{(projection id, pre unit, post unit): weight}`` of every connection in the file."""
+    out = {}
+    for p in network.continuous_projections:
+        for c in p.continuous_connection_instance_ws:
+            assert (c.pre_component, c.post_component) == ("silent_rate_synapse", "rate_synapse")
+            assert c.pre_cell.split("/")[1] == p.presynaptic_population
+            assert c.post_cell.split("/")[1] == p.postsynaptic_population
+            out[(p.id, c.get_pre_cell_id(), c.get_post_cell_id())] = c.weight
+    return out
+
+
+def expected_weights(circuit, dopamine, gains=None) -> dict:
+    """The same, from neurorat's own projection code: projecting unit vectors gives each
+    projection's effective matrix (weight x modulation x lesion gain)."""
+    sizes = {k: v.size for k, v in circuit.inputs.items()}
+    sizes |= {k: v.n for k, v in circuit.populations.items()}
+    out = {}
+    for name, p in circuit.projections.items():
+        w = jnp.asarray(circuit.weight(name)) * (gains or {}).get(name, 1.0)
+        for _, k in p.modulation:
+            w = w * (1 + k * dopamine)
+        pid = name.replace("->", "__")
+        for j in range(sizes[p.source]):
+            unit = jnp.zeros(sizes[p.source]).at[j].set(1.0)
+            column = np.asarray(project(p.pattern, w, unit, sizes[p.target]))
+            for i in np.flatnonzero(column):
+                out[(pid, j, int(i))] = float(column[i])
+    return out
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    circuit = basal_ganglia(6)
+    path = to_neuroml(circuit, tmp_path_factory.mktemp("nml") / "bg.nml")
+    return circuit, path
+
+
+def test_files_are_valid_neuroml_and_lems(exported):
+    _, path = exported
+    assert path.name == "bg.nml" and definitions_path(path).name == "bg.lems.xml"
+    neuroml.utils.validate_neuroml2(str(path))  # libNeuroML's own validation
+    schema = lxml.etree.XMLSchema(lxml.etree.parse(XSD))
+    assert schema.validate(lxml.etree.parse(str(path))), schema.error_log
+    _, components = read_back(path)  # pylems parses and resolves the definitions
+    assert components["gpi__unit"].type == "neuroratLeakyIntegrator"
+
+
+def test_populations_parameters_and_weights_equal_the_circuit(exported):
+    circuit, path = exported
+    network, components = read_back(path)
+    populations = {p.id: p for p in network.populations}
+    assert list(populations) == ["salience", *circuit.populations]
+    for name, pop in populations.items():
+        assert pop.size == 6 and [int(i.id) for i in pop.instances] == list(range(6))
+        props = {p.tag: p.value for p in pop.properties}
+        assert props["neurorat_name"] == name and props["unit_dim"] == "channel"
+        unit = components[pop.component]
+        values = {p.name: p.numeric_value for p in unit.parameters}
+        if name == "salience":
+            assert unit.type == "neuroratInput" and values == {"lesionGain": 1.0}
+            continue
+        assert props["area"] == "basal_ganglia"
+        population = circuit.population(name)
+        assert values == {"tau": population.tau, "initial": 0.0, "lesionGain": 1.0}
+        (output,) = unit.child_components
+        assert output.type == "neuroratRamp"
+        ramp = {p.name: p.numeric_value for p in output.parameters}
+        function = population.output_function
+        assert ramp == {"threshold": function.threshold, "slope": function.slope}
+    written = file_weights(network)
+    expected = expected_weights(circuit, dopamine=0.2)
+    assert written.keys() == expected.keys()
+    assert len(written) == 6 * 7 + 2 * 36  # one_to_one x 7, the two diffuse STN projections
+    for key, weight in expected.items():
+        assert written[key] == pytest.approx(weight, abs=1e-7), key
+    assert written[("salience__striatum_d1", 2, 2)] == pytest.approx(1.2)  # 1 + dopamine
+    assert written[("salience__striatum_d2", 2, 2)] == pytest.approx(0.8)  # 1 - dopamine
+
+
+def test_a_lesion_at_export_gives_the_lesioned_weights_and_gains(tmp_path):
+    circuit = basal_ganglia(6)
+    path = to_neuroml(circuit, tmp_path / "pd.nml", lesion="stn=0.5+gpe->stn+dopamine=0.05")
+    network, components = read_back(path)
+    gains = {p.id: components[p.component].parameters["lesionGain"].numeric_value
+             for p in network.populations}  # fmt: skip
+    assert gains == {"salience": 1.0, "striatum_d1": 1.0, "striatum_d2": 1.0, "stn": 0.5,
+                     "gpe": 1.0, "gpi": 1.0}  # fmt: skip
+    written = file_weights(network)
+    assert "gpe__stn" not in {p.id for p in network.continuous_projections}  # cut: no connection
+    expected = expected_weights(circuit, dopamine=0.05, gains={"gpe->stn": 0.0})
+    assert written.keys() == expected.keys()
+    for key, weight in expected.items():
+        assert written[key] == pytest.approx(weight, abs=1e-7), key
+    assert written[("salience__striatum_d1", 0, 0)] == pytest.approx(1.05)
+
+    partial = to_neuroml(circuit, tmp_path / "half.nml", lesion="gpe->stn=0.25")
+    written = file_weights(read_back(partial)[0])
+    assert {written[("gpe__stn", i, i)] for i in range(6)} == {-0.25}
+
+
+@pytest.mark.parametrize(
+    ("lesion", "words"),
+    [
+        ("stn@1:2", ["'stn@1:2'", "time window", "'stn'"]),
+        ("gpe->stn=0.5@100:200steps", ["time window", "'gpe->stn=0.5'"]),
+    ],
+)
+def test_a_windowed_lesion_is_refused_before_writing(tmp_path, lesion, words):
+    with pytest.raises(NeuroMLError) as error:
+        to_neuroml(basal_ganglia(6), tmp_path / "bg.nml", lesion=lesion)
+    for word in words:
+        assert word in str(error.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_what_lems_here_cannot_express_is_refused_with_the_population(tmp_path):
+    spiking = basal_ganglia(6).set_population("stn", LIF(6))
+    with pytest.raises(NeuroMLError, match=r"population 'stn' is a spiking LIF population"):
+        to_neuroml(spiking, tmp_path / "bg.nml")
+    noisy = basal_ganglia(6).set_population("gpe", LeakyIntegrator(6, noise=0.1))
+    with pytest.raises(NeuroMLError, match=r"population 'gpe' has input noise \(noise=0.1\)"):
+        to_neuroml(noisy, tmp_path / "bg.nml")
+    per_unit = basal_ganglia(6).set_population("gpi", LeakyIntegrator(6, tau=np.full(6, 0.04)))
+    with pytest.raises(NeuroMLError, match=r"population 'gpi' has one tau per unit"):
+        to_neuroml(per_unit, tmp_path / "bg.nml")
+    with pytest.raises(NeuroMLError, match=r"bg.xml' has extension '.xml'.*'.nml'"):
+        to_neuroml(basal_ganglia(6), tmp_path / "bg.xml")
+    with pytest.raises(LesionError, match="did you mean 'stn'"):
+        to_neuroml(basal_ganglia(6), tmp_path / "bg.nml", lesion="stm")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_pylems_runs_the_exported_gpr_circuit_to_neurorats_gpi(tmp_path):
+    """The independent check. pylems integrates the exported ODEs by forward Euler at
+    dt = 1 ms; neurorat's default (exact zero-order hold) reaches the same phase-end values, so
+    they must agree to 1e-3; against neurorat's own Euler update the whole run of every
+    nucleus must agree to float32 precision (the files hold exactly neurorat's model)."""
+    lems = write_lems_selection_experiment(basal_ganglia(6), tmp_path, dt=0.001)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "LEMS_selection.xml", "circuit.lems.xml", "circuit.nml"]  # fmt: skip
+    out = run_lems(lems)
+    assert out["t"][0] == 0 and len(out["t"]) == 5001  # t = 0, 1 ms, ..., 5 s
+    ends = [1000, 2000, 3000, 4000, 5000]  # samples at t = 1 s ... 5 s (the phase ends)
+    reference = standard_experiment("gpr2001")
+    np.testing.assert_allclose(
+        out["gpi"][ends], reference.gpi.values[[e - 1 for e in ends]], atol=1e-3
+    )
+    rest = out["gpi"][1000, 0]
+    assert out["gpi"][2000, 0] < rest and out["gpi"][3000, 1] < out["gpi"][3000, 0]
+    euler = standard_experiment(circuit=basal_ganglia(6, method="euler"))
+    np.testing.assert_allclose(out["salience"][:-1], euler.salience.values, atol=1e-7)  # step k
+    for name in ("striatum_d1", "striatum_d2", "stn", "gpe", "gpi"):
+        np.testing.assert_allclose(out[name][1:], euler[name].values, atol=1e-5, err_msg=name)
+
+
+def test_every_output_function_pattern_and_input_lesion_through_pylems(tmp_path):
+    """A small circuit with Sigmoid, Rectified and Linear units, a matrix and an all_but_self
+    projection, an input on from the first step and a lesioned input, run by pylems and by
+    neurorat (Euler) step for step."""
+    c = Circuit("mixed")
+    c.add_input("drive", 3)
+    c.add_input("bias", 3)
+    c.add_population("sig", LeakyIntegrator(3, tau=0.02, output=Sigmoid(gain=4.0, threshold=0.3),
+                                            method="euler", initial=0.1))  # fmt: skip
+    c.add_population("rect", LeakyIntegrator(3, tau=0.05, output=Rectified(0.1, 2.0),
+                                             method="euler"))  # fmt: skip
+    c.add_population("lin", LeakyIntegrator(3, tau=0.03, output=Linear(0.5), method="euler"))
+    c.add_population("ramp", LeakyIntegrator(3, output=Ramp(-0.1, 2.0), method="euler"))
+    c.connect("drive", "sig")
+    c.connect("bias", "rect", [0.5, 1.0, 1.5])
+    c.connect("sig", "rect", 1.0, [[0, 1, -1], [2, 0, 0], [0, -0.5, 1]])
+    c.connect("rect", "lin", -0.7, "all_but_self")
+    c.connect("lin", "ramp", 1.0, "all_to_all")
+    c.connect("ramp", "sig", -0.4)
+    drive = np.zeros((300, 3), np.float32)
+    drive[:, 0] = 0.8  # on from step 0
+    drive[100:200, 1] = 0.5
+    bias = np.full((300, 3), 0.3, np.float32)
+    lems = write_lems_simulation(c, tmp_path, {"drive": drive, "bias": bias}, 0.001,
+                                 lesion="bias=0.5", name="mixed")  # fmt: skip
+    out = run_lems(lems)
+    ds = simulate(c, {"drive": drive, "bias": bias}, 0.001, lesion="bias=0.5")
+    for name in ("sig", "rect", "lin", "ramp"):
+        np.testing.assert_allclose(out[name][1:], ds[name].values, atol=1e-5, err_msg=name)
+    np.testing.assert_allclose(out["drive"][:-1], drive, atol=1e-7)  # input over step k
+    np.testing.assert_allclose(out["bias"][:-1], 0.15, atol=1e-7)  # lesioned to half
+    assert np.ptp(out["ramp"]) > 0.1
+
+
+def test_simulation_inputs_are_checked_before_writing(tmp_path):
+    circuit = basal_ganglia(6)
+    with pytest.raises(NeuroMLError, match="did you mean 'salience'"):
+        write_lems_simulation(circuit, tmp_path, {"saliense": np.zeros((5, 6))}, 0.001)
+    with pytest.raises(NeuroMLError, match=r"shape \(steps, 6\), got \(5, 4\)"):
+        write_lems_simulation(circuit, tmp_path, {"salience": np.zeros((5, 4))}, 0.001)
+    with pytest.raises(NeuroMLError, match="at least one input array.*'salience'"):
+        write_lems_simulation(circuit, tmp_path, {}, 0.001)
+    with pytest.raises(ValueError, match="dt must be a positive number"):
+        write_lems_simulation(circuit, tmp_path, {"salience": np.zeros((5, 6))}, 0.0)
+    with pytest.raises(NeuroMLError, match="time window"):
+        write_lems_selection_experiment(circuit, tmp_path, lesion="stn@1:2")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_describe_exports_neuroml_and_refuses_what_it_cannot_hold(tmp_path):
+    from click.testing import CliRunner
+
+    from neurorat.cli import main
+
+    out = tmp_path / "bg.nml"
+    args = ["describe", "--circuit", "basal-ganglia", "--format", "neuroml", "--out", str(out)]
+    result = CliRunner().invoke(main, [*args, "--lesion", "gpe->stn"])
+    assert result.exit_code == 0, result.output
+    assert out.exists() and out.with_suffix("").with_suffix(".lems.xml").exists()
+    import re
+
+    text = out.read_text()
+    cut = re.search(r'continuousProjection id="gpe__stn".*?</continuousProjection>', text, re.S)
+    kept = re.search(r'continuousProjection id="gpe__gpi".*?</continuousProjection>', text, re.S)
+    assert kept and "continuousConnectionInstanceW" in kept.group(0)
+    assert cut is None or "continuousConnectionInstanceW" not in cut.group(0)  # cut: none left
+    refused = tmp_path / "windowed.nml"
+    args[-1] = str(refused)
+    result = CliRunner().invoke(main, [*args, "--lesion", "stn@1:2"])
+    assert result.exit_code == 2 and "time window" in result.output
+    assert "Circuit" not in result.output and not refused.exists()
+    result = CliRunner().invoke(main, [*args[:-2], "--out", str(tmp_path / "x.png")])
+    assert result.exit_code == 2 and ".nml" in result.output

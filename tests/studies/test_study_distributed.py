@@ -1,0 +1,213 @@
+"""Studies on a real Dask cluster (a scheduler and two worker processes, loopback only): the
+same result as in-process, bit for bit, through a worker killed mid-batch and a client-side
+interrupt; a bad scheduler address is refused before any work."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+distributed = pytest.importorskip("distributed")
+cloudpickle = pytest.importorskip("cloudpickle")
+
+from neurorat._jax_setup import DEFAULT_CACHE  # noqa: E402
+from neurorat.cli import main  # noqa: E402
+from neurorat.recording import load  # noqa: E402
+from neurorat.studies import StudyError, core, study  # noqa: E402
+from neurorat.studies import distributed as dist  # noqa: E402
+
+CONDITIONS = ["sham", "stn", "dopamine=0.05"]
+SEEDS = 3  # 9 runs in 5 batches of 2
+PHASE_STEPS = 50
+OPTIONS = {"phase_duration": PHASE_STEPS * 0.001}
+CLI = ["lesion", "--protocol", "selection", "--steps-per-stage", str(PHASE_STEPS),
+       "--resamples", "199", "--quiet", "--seeds", str(SEEDS), "--batch-size", "2",
+       *[arg for c in CONDITIONS for arg in ("--condition", c)]]  # fmt: skip
+PROVENANCE = ("command_line", "neurorat_version")
+
+
+def selection_study(out, **kw):
+    return study("selection", CONDITIONS, SEEDS, progress=False, batch_size=2,
+                 protocol_options=OPTIONS, out=out, **kw)  # fmt: skip
+
+
+def without_provenance(ds: xr.Dataset) -> xr.Dataset:
+    return ds.drop_attrs(deep=False).assign_attrs(
+        {k: v for k, v in ds.attrs.items() if k not in PROVENANCE}
+    )
+
+
+def assert_same_study(got, reference):
+    """Identical data, coordinates and attrs (the variables' too), provenance aside."""
+    xr.testing.assert_identical(without_provenance(got), without_provenance(reference))
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The in-process study the distributed ones must equal."""
+    out = tmp_path_factory.mktemp("local") / "study"
+    selection_study(out)
+    return load(out / "study.nc")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """One scheduler and two single-threaded worker processes on 127.0.0.1 for the module;
+    the workers share the suite's JAX compilation cache."""
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers run our hooks
+    with pytest.MonkeyPatch.context() as env:
+        env.setenv("NEURORAT_JAX_CACHE", os.environ.get("NEURORAT_JAX_CACHE") or str(DEFAULT_CACHE))
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      host="127.0.0.1", dashboard_address=None) as cluster:  # fmt: skip
+            yield cluster
+    cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+
+
+@pytest.fixture
+def client(cluster):
+    with distributed.Client(cluster, set_as_default=False) as client:
+        client.wait_for_workers(2)
+        yield client
+        client.run(_restore_batches)  # undo a test's hook on the workers still alive
+
+
+# Hooks run on the workers (``client.run``): they wrap the worker's ``core._run_batch``, the
+# function every batch goes through.
+def _restore_batches():
+    real = getattr(core, "_real_run_batch", None)
+    if real is not None:
+        core._run_batch = real
+
+
+def _hook_batches(wrapper):
+    real = getattr(core, "_real_run_batch", core._run_batch)
+    core._real_run_batch = real
+    core._run_batch = lambda *args, **kwargs: wrapper(real, *args, **kwargs)
+
+
+def _die_once(marker):
+    """The first batch that finishes on any worker kills that worker before returning."""
+
+    def dying(real, *args, **kwargs):
+        results = real(*args, **kwargs)
+        try:
+            handle = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            return results
+        os.write(handle, str(os.getpid()).encode())
+        os.close(handle)
+        os._exit(1)  # the batch's work is lost with its worker
+
+    _hook_batches(dying)
+
+
+def _slow(seconds):
+    def slow(real, *args, **kwargs):
+        time.sleep(seconds)
+        return real(*args, **kwargs)
+
+    _hook_batches(slow)
+
+
+def test_a_distributed_study_equals_the_in_process_one(reference, cluster, tmp_path,
+                                                       monkeypatch):  # fmt: skip
+    # the batches must run on the workers: here, in the client, they would fail
+    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
+    out = tmp_path / "study"
+    returned = selection_study(out, scheduler=cluster)  # a cluster object: its own client
+    assert len(list((out / "batches").glob("batch-*.nc"))) == 5
+    assert_same_study(load(out / "study.nc"), reference)
+    assert_same_study(returned, reference)
+    # in memory (no out) as well
+    assert_same_study(selection_study(None, scheduler=cluster), reference)
+
+
+def test_the_cli_runs_on_a_scheduler_address(reference, cluster, tmp_path, monkeypatch):
+    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
+    out = tmp_path / "study"
+    result = CliRunner().invoke(main, [*CLI, "--scheduler", cluster.scheduler_address,
+                                       "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "to run: 9 runs in 5 batches" in result.output
+    assert_same_study(load(out / "study.nc"), reference)
+    assert (out / "summary.csv").exists() and (out / "study.png").exists()
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.mark.parametrize(
+    "address, words",
+    [
+        ("tcp://127.0.0.1:PORT", ["cannot reach the Dask scheduler at 'tcp://127.0.0.1:", "1 s"]),
+        ("banana", ["bad scheduler address 'banana'", "missing port", "tcp://127.0.0.1:8786"]),
+        ("foo://host:1", ["unknown address scheme 'foo'"]),
+    ],
+)
+def test_a_bad_scheduler_is_a_usage_error_before_any_work(address, words, tmp_path,
+                                                          monkeypatch):  # fmt: skip
+    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(dist, "CONNECT_TIMEOUT", 1.0)
+    out = tmp_path / "never"
+    address = address.replace("PORT", str(_free_port()))
+    result = CliRunner().invoke(main, [*CLI, "--scheduler", address, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and "to run:" not in result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "'--scheduler'" in errors[0], result.output
+    for word in words:
+        assert word in errors[0], result.output
+    assert not out.exists()
+    with pytest.raises(StudyError, match="scheduler must be a Dask scheduler address"):
+        selection_study(None, scheduler=8786)
+
+
+def test_a_worker_killed_mid_batch_does_not_change_the_study(reference, client, tmp_path):
+    marker = tmp_path / "killed"
+    client.run(_die_once, str(marker))
+    out = tmp_path / "study"
+    assert_same_study(selection_study(out, scheduler=client), reference)
+    killed = int(marker.read_text())  # a worker did die, in a batch, and was replaced
+    assert killed not in client.run(os.getpid).values()
+    assert len(list((out / "batches").glob("batch-*.nc"))) == 5
+
+
+@pytest.mark.slow
+def test_an_interrupted_distributed_cli_study_resumes_to_the_same_result(reference, client,
+                                                                        tmp_path):  # fmt: skip
+    client.run(_slow, 1.0)  # batches slow enough to interrupt between them
+    out, batches = tmp_path / "study", tmp_path / "study" / "batches"
+    command = [sys.executable, "-c", "from neurorat.cli import main; main()", *CLI,
+               "--scheduler", client.scheduler.address, "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(batches.glob("batch-*.nc")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)  # on the client: a batch is written, others in flight
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+    assert f"interrupted: the finished batches are kept in {batches}" in stderr
+    kept = len(list(batches.glob("batch-*.nc")))
+    assert 1 <= kept < 5 and not (out / "study.nc").exists()
+    client.run(_restore_batches)
+    result = CliRunner().invoke(main, [*CLI, "--scheduler", client.scheduler.address,
+                                       "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert f"resuming {out}: " in result.output and "runs already done" in result.output
+    assert len(list(batches.glob("batch-*.nc"))) == 5
+    assert_same_study(load(out / "study.nc"), reference)
