@@ -67,3 +67,4 @@ nav:
       - Analysis: reference/analysis.md
       - Plots: reference/plots.md
       - Experiments: reference/experiments.md
+      - Declarations: reference/records.md

@@ -6,10 +6,6 @@ import difflib
 from collections.abc import Iterable
 
 
-class NameError_(ValueError):
-    """Base class of neurorat's bad-name errors (a ``ValueError``)."""
-
-
 def nearest(name: str, valid: Iterable[str]) -> str | None:
     """The valid name closest to ``name``, or ``None`` when nothing is close.
 

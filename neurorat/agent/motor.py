@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from neurorat._pytree import pytree_dataclass
+from neurorat.constants import MotorMode
 
 #: The dorsal basal ganglia's fixed action patterns (Koene et al., sec. 2.1), in channel order.
 FIXED_ACTIONS = ("avoid_right_wall", "avoid_left_wall", "avoid_front_wall", "consume")
@@ -119,8 +120,9 @@ def act(
 
     ``dorsal_selected`` (4,) and ``ventral_selected`` (8,) are boolean dis-inhibition masks;
     ``orienting`` (2,) the orienting command (rad/s); table entries are fractions of
-    ``max_speed``. Returns (command, state, clean, mode) with mode
-    0 = fixed action pattern, 1 = orienting, 2 = stopped (indecision), 3 = random turn."""
+    ``max_speed``. Returns (command, state, clean, mode) with ``mode`` a
+    :class:`~neurorat.constants.MotorMode` value: a fixed action pattern, orienting, stopped
+    (indecision) or a random turn."""
     n_selected = jnp.sum(dorsal_selected) + jnp.sum(ventral_selected)
     clean = n_selected == 1
     running = state.fap_left > 0
@@ -148,5 +150,13 @@ def act(
     command = jnp.where(
         dorsal, fap, jnp.where(turning, random_turn, jnp.where(ventral, orienting, 0.0))
     )
-    mode = jnp.where(dorsal, 0, jnp.where(turning, 3, jnp.where(ventral, 1, 2)))
+    mode = jnp.where(
+        dorsal,
+        int(MotorMode.FIXED_ACTION),
+        jnp.where(
+            turning,
+            int(MotorMode.RANDOM_TURN),
+            jnp.where(ventral, int(MotorMode.ORIENTING), int(MotorMode.STOPPED)),
+        ),
+    )
     return command, MotorState(restlessness, turn_left, sign, fap_left, which), clean, mode

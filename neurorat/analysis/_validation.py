@@ -5,17 +5,19 @@ Errors name what was expected, what was found and, where a name is close, the ne
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable, Sequence
 
 import numpy as np
 import xarray as xr
 
+from neurorat._names import nearest
+
 
 def closest(name: str, candidates: Iterable[str]) -> str:
-    """Return a ``" (did you mean 'x'?)"`` hint, or ``""`` when nothing is close."""
-    match = difflib.get_close_matches(str(name), [str(c) for c in candidates], n=1, cutoff=0.5)
-    return f" (did you mean {match[0]!r}?)" if match else ""
+    """Return a ``" (did you mean 'x'?)"`` hint, or ``""`` when nothing is close (the nearest
+    name by :func:`neurorat._names.nearest`)."""
+    match = nearest(str(name), [str(c) for c in candidates])
+    return f" (did you mean {match!r}?)" if match else ""
 
 
 def require_dataarray(obj, what: str) -> xr.DataArray:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping, Sequence
 
@@ -719,7 +718,3 @@ def _coords(coords, n, name):
         raise CircuitError(f"coords of {name!r} must have {n} entries, got {len(coords)}")
     return coords
 
-
-def params_to_json(params: CircuitParams) -> str:
-    """Circuit parameters (scalars) as JSON for provenance attrs."""
-    return json.dumps({k: float(v) for k, v in params.parameters.items()})

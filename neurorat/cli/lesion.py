@@ -17,6 +17,7 @@ from pathlib import Path
 import click
 
 from neurorat._atomic import atomic_path
+from neurorat.constants import DEFAULT_PHYSICS, PHYSICS, STAGES
 
 KEY_PANELS_PER_ROW = 3
 MAX_HOURS = 24
@@ -62,8 +63,8 @@ def _parse_seeds(ctx, param, value):
 )
 @click.option(
     "--physics",
-    type=click.Choice(["kinematic", "brax"]),
-    default="kinematic",
+    type=click.Choice(PHYSICS),
+    default=DEFAULT_PHYSICS,
     show_default=True,
     help="Plus maze physics: exact kinematics (fast) or Brax rigid bodies (~100x slower).",
 )
@@ -146,7 +147,7 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         if protocol == "selection":
             options = {"phase_duration": steps_per_stage * 0.001}
         else:
-            options = dict.fromkeys(("pretraining", "training", "recall"), steps_per_stage)
+            options = dict.fromkeys(STAGES, steps_per_stage)
     try:
         plan = plan_study(
             protocol, list(conditions), seeds, physics, out=out, batch_size=batch_size,

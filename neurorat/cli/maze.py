@@ -8,6 +8,7 @@ import click
 
 from neurorat.cli._common import SEED, jax_setup
 from neurorat.cli._output import prepare_output
+from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
 
 
 @click.command("maze")
@@ -21,8 +22,8 @@ from neurorat.cli._output import prepare_output
 )
 @click.option(
     "--physics",
-    type=click.Choice(["brax", "kinematic"]),
-    default="kinematic",
+    type=click.Choice(PHYSICS),
+    default=DEFAULT_PHYSICS,
     show_default=True,
     help="Physics backend driving the scripted rat.",
 )

@@ -9,6 +9,7 @@ import click
 
 from neurorat.cli._common import SEED, interruptible, jax_setup, kept_files, parse_lesions
 from neurorat.cli._output import prepare_output
+from neurorat.constants import DEFAULT_PHYSICS, PHYSICS, PRETRAINING, RECALL
 
 PROTOCOLS = ("plus-maze", "plus_maze")
 """``plus_maze`` is accepted as an alias of ``plus-maze`` (as ``neurorat lesion --protocol``)."""
@@ -25,10 +26,11 @@ PROTOCOLS = ("plus-maze", "plus_maze")
 )
 @click.option(
     "--physics",
-    type=click.Choice(["brax", "kinematic"]),
-    default="brax",
+    type=click.Choice(PHYSICS),
+    default=DEFAULT_PHYSICS,
     show_default=True,
-    help="Brax (MJX) rigid-body physics, or exact differential-drive kinematics (fast).",
+    help="Exact differential-drive kinematics (fast), or Brax (MJX) rigid-body physics "
+    "(`make run` uses Brax).",
 )
 @click.option(
     "--lesion", "lesions", multiple=True, help="Lesion spec (repeatable; see docs/lesions.md)."
@@ -100,16 +102,27 @@ def _simulate(experiment, seed, lesion):
 
 
 def _summary(m: dict) -> str:
-    clean = m["clean_selection"]
-    fought = m["closely_fought"]
+    """The run's main read-outs beside the figures the paper reports (``PAPER``)."""
+    from neurorat.experiments.plus_maze_metrics import PAPER
+
+    clean, fought = m["clean_selection"], m["closely_fought"]
+    paper_clean, paper_fought = PAPER["clean_selection"], PAPER["closely_fought"]
+    occluded = PAPER["landmark_occluded_steps"]
     lines = [
         f"pre-training order (rewards): {m['pretraining_order']}",
         f"recall order (rewards):       {m['recall_order']}   all recall trials: {m['recall_trials']}",
-        f"clean selection: overall {clean['overall']:.1%}, pre-training {clean['pretraining']:.1%}, "
-        f"recall {clean['recall']:.1%}  (paper: 96.2%, 94.5%, 98.3%)",
-        f"closely fought: pre-training {fought['pretraining']:.1%}, recall {fought['recall']:.1%} "
-        "(paper: 37%, 22%)",
+        f"clean selection: overall {clean['overall']:.1%}, pre-training {clean[PRETRAINING]:.1%}, "
+        f"recall {clean[RECALL]:.1%}  (paper: {_percent(paper_clean['overall'])}, "
+        f"{_percent(paper_clean[PRETRAINING])}, {_percent(paper_clean[RECALL])})",
+        f"closely fought: pre-training {fought[PRETRAINING]:.1%}, recall {fought[RECALL]:.1%} "
+        f"(paper: {_percent(paper_fought[PRETRAINING])}, {_percent(paper_fought[RECALL])})",
         f"place cells: {m['place_cells']} ({m['value_places']} value-associated)",
-        f"landmark occluded: {json.dumps(m['landmark_occluded_steps'])}",
+        f"landmark occluded: {json.dumps(m['landmark_occluded_steps'])} "
+        f"(paper: {json.dumps(occluded)})",
     ]
     return "\n".join(lines)
+
+
+def _percent(fraction: float) -> str:
+    """``0.962`` -> ``96.2%``, ``0.37`` -> ``37%`` (the paper's figures as it prints them)."""
+    return f"{round(100 * fraction, 1):g}%"

@@ -3,7 +3,8 @@
 Public API::
 
     Maze, Robot, Landmark               the one description of maze and robot geometry
-    PlusMaze(physics="brax" | "kinematic", maze=Maze(), rewards=(7, 5, 3, 1), control_dt=0.05)
+    PlusMaze(physics="kinematic" | "brax", maze=Maze(), rewards=(7, 5, 3, 1), control_dt=0.05)
+    PHYSICS, DEFAULT_PHYSICS, ARM_NAMES, DEFAULT_REWARDS   the task's names (neurorat.constants)
     Observation, Vision, TaskState      pytrees in ``State.obs`` and ``State.info["task"]``
     set_lights, set_arm_rewards, lights, phase_step     pure functions for protocols
     rollout, tour, steer                scripted / open-loop runs
@@ -17,7 +18,7 @@ from neurorat.environments import _brax_import  # noqa: F401, I001
 from neurorat.environments.kinematic import KinematicState
 from neurorat.environments.maze import ARM_NAMES, Landmark, Maze, Robot, wall_segments
 from neurorat.environments.observation import Observation
-from neurorat.environments.plus_maze import DEFAULT_REWARDS, PHYSICS, PlusMaze
+from neurorat.environments.plus_maze import DEFAULT_PHYSICS, DEFAULT_REWARDS, PHYSICS, PlusMaze
 from neurorat.environments.rollout import rollout
 from neurorat.environments.scripted import steer, tour
 from neurorat.environments.task import (
@@ -45,6 +46,7 @@ def plot_maze(*args, **kwargs):
 
 __all__ = [
     "ARM_NAMES",
+    "DEFAULT_PHYSICS",
     "DEFAULT_REWARDS",
     "KinematicState",
     "Landmark",

@@ -47,14 +47,6 @@ def ray_segment_hits(
     return t, hit
 
 
-def ray_distances(
-    origin: jnp.ndarray, directions: jnp.ndarray, segments: jnp.ndarray, max_range: float
-) -> jnp.ndarray:
-    """Distance along unit rays (R, 2) from `origin` to the first segment, capped at `max_range`."""
-    t, hit = ray_segment_hits(origin, directions, segments)
-    return jnp.min(jnp.where(hit, t, max_range), axis=-1).clip(max=max_range)
-
-
 def closest_points(point: jnp.ndarray, segments: jnp.ndarray) -> jnp.ndarray:
     """Closest point (S, 2) on each segment to `point` (2,)."""
     a = segments[:, 0]

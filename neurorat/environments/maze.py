@@ -31,8 +31,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-#: Compass names of the arms, in arm order.
-ARM_NAMES = ("east", "north", "west", "south")
+from neurorat.constants import ARM_NAMES  # noqa: F401  (re-exported: the arms' compass names)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,31 +20,21 @@ State layout (`brax.envs.base.State`):
 
 from __future__ import annotations
 
-import difflib
-
 import jax
 import jax.numpy as jnp
 from brax.envs.base import Env, State
 
+from neurorat.constants import (  # noqa: F401  (PHYSICS, DEFAULT_REWARDS: re-exported)
+    DEFAULT_PHYSICS,
+    DEFAULT_REWARDS,
+    PHYSICS,
+    check_physics,
+)
 from neurorat.environments.kinematic import KinematicRat
 from neurorat.environments.maze import Maze
 from neurorat.environments.observation import observe
 from neurorat.environments.task import initial_task, update_task
 from neurorat.environments.touch import centre_floor
-
-#: Physics backends accepted by `PlusMaze`.
-PHYSICS = ("brax", "kinematic")
-#: Default per-arm reward magnitudes (the seed paper's 7, 5, 3, 1), in arm order.
-DEFAULT_REWARDS = (7.0, 5.0, 3.0, 1.0)
-
-
-def check_choice(name: str, value: str, options: tuple[str, ...]) -> str:
-    """Return `value` if it is one of `options`, else raise a ValueError naming the nearest."""
-    if value in options:
-        return value
-    near = difflib.get_close_matches(str(value), options, n=1)
-    hint = f"; did you mean {near[0]!r}?" if near else ""
-    raise ValueError(f"{name}={value!r} is not one of {options}{hint}")
 
 
 def sanitise_wheel_speed(action: jnp.ndarray, max_speed: float) -> jnp.ndarray:
@@ -57,8 +47,10 @@ class PlusMaze(Env):
     """The differentially rewarded plus-maze task (Koene et al., sections 2.1, 3 and 4).
 
     Args:
-        physics: ``"brax"`` (MJCF model stepped by a Brax pipeline) or ``"kinematic"`` (exact
-            differential-drive kinematics with wall collision in pure JAX).
+        physics: ``"kinematic"`` (exact differential-drive kinematics with wall collision in
+            pure JAX; the default, :data:`~neurorat.constants.DEFAULT_PHYSICS`) or ``"brax"``
+            (MJCF model stepped by a Brax pipeline). Another name is a ``ValueError`` naming
+            the nearest backend.
         maze: the geometry (`Maze`); physics, sensors and task all derive from it.
         rewards: reward magnitude of each arm in arm order (east, north, west, south).
         control_dt: seconds per `step` (default 50 ms: 10 physics steps of 5 ms on Brax; the
@@ -71,7 +63,7 @@ class PlusMaze(Env):
 
     def __init__(
         self,
-        physics: str = "brax",
+        physics: str = DEFAULT_PHYSICS,
         maze: Maze | None = None,
         rewards: tuple[float, ...] = DEFAULT_REWARDS,
         control_dt: float = 0.05,
@@ -79,7 +71,7 @@ class PlusMaze(Env):
         initial_charge: float = 0.0,
         pipeline: str = "mjx",
     ):
-        self._physics_name = check_choice("physics", physics, PHYSICS)
+        self._physics_name = check_physics(physics)
         self.maze = Maze() if maze is None else maze
         if len(rewards) != 4:
             raise ValueError(f"rewards must have 4 entries (one per arm), got {rewards!r}")

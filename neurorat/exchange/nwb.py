@@ -40,6 +40,7 @@ import numpy as np
 import xarray as xr
 
 from neurorat._atomic import atomic_path
+from neurorat.experiments.plus_maze_records import RECORDING as PLUS_MAZE_RECORDING
 
 PREFIX = "rec_"
 RATE_UNIT = "dimensionless rate"
@@ -52,41 +53,9 @@ MODULES = {
 FRAME = "maze frame: metres, origin at the maze centre, x east, y north"
 HEADING_FRAME = "maze frame: radians counter-clockwise from +x (east), in (-pi, pi]"
 
-#: unit and description of the plus-maze variables that are not circuit populations.
-TASK_VARIABLES = {
-    "wheels": ("rad/s", "wheel speed commands"),
-    "mode": ("n.a.", "motor mode (0: fixed_action, 1: orienting, 2: stopped, 3: random_turn)"),
-    "reward": ("n.a.", "reward delivered by the task this step"),
-    "reward_sensed": ("n.a.", "the change in battery charge the brain sensed"),
-    "arm_reward": ("n.a.", "reward of each arm in this protocol"),
-    "lit": ("n.a.", "which arm lights are lit (1: lit)"),
-    "touching": ("n.a.", "the rat touches the arm's end wall (1: touching)"),
-    "centre_entered": ("n.a.", "the rat entered the maze centre this step (1: entered)"),
-    "dorsal_selected": ("n.a.", "dis-inhibited dorsal channels (1: selected)"),
-    "ventral_selected": ("n.a.", "dis-inhibited orienting sectors (1: selected)"),
-    "clean_selection": ("n.a.", "exactly one action selected (1: clean)"),
-    "closely_fought": ("n.a.", "the runner-up ventral channel was also nearly dis-inhibited"),
-    "restlessness": ("s", "accumulated indecision"),
-    "pi_position": ("m", "path-integration estimate of position (path-integration frame)"),
-    "pi_heading": ("rad", "path-integration heading"),
-    "landmark_occluded": ("n.a.", "a landmark is hidden behind a wall (1: hidden)"),
-    "recruited": ("n.a.", "a place cell was recruited this step"),
-    "corrected": ("n.a.", "path integration was reset by a place-cell match"),
-    "sensor_whiskers": ("n.a.", "whisker touch salience in [0, 1], as sensed at this step"),
-    "sensor_odometry": ("rad", "wheel rotation during the previous step"),
-    "sensor_gyro": ("rad/s", "yaw rate"),
-    "sensor_battery": ("n.a.", "battery charge (the voltmeter)"),
-    "sensor_centre_floor": ("n.a.", "the centre floor touch sensor (1: pressed)"),
-    "sensor_landmark_direction": ("rad", "egocentric direction of each landmark (positive left)"),
-    "sensor_landmark_visible": ("n.a.", "visibility of each landmark (1: visible)"),
-    "sensor_panel_direction": ("rad", "egocentric direction of the goal panels"),
-    "sensor_panel_size": ("rad", "apparent size of the goal panels"),
-    "sensor_panel_lit": ("n.a.", "the goal panels are lit (1: lit)"),
-    "place_recruited_at": ("", "control step at which each slot was recruited (negative: never)"),
-    "place_estimate": ("m", "the place stored with each cell (path-integration frame)"),
-    "place_value": ("", "the value the amygdala associated with each place"),
-    "place_has_stimulus": ("", "the cell stores a place-stimulus association"),
-}
+#: unit and description of the plus-maze variables that are not circuit populations, from their
+#: declaration (a recording's own ``units`` / ``long_name`` attrs come first).
+TASK_VARIABLES = {v.name: (v.units, v.meaning) for v in PLUS_MAZE_RECORDING.variables}
 
 
 class ExportError(ValueError):
@@ -276,8 +245,8 @@ def nwb_file(run: dict, source_attrs: dict):
             unit = da.attrs.get("units", RATE_UNIT)
             nwb.add_stimulus(_series(name, da, timing, desc, unit))
         elif name not in pose or len(pose) < 3:
-            unit, desc = TASK_VARIABLES.get(name, ("n.a.", f"recorded variable {name!r}"))
-            desc, unit = da.attrs.get("long_name", desc), da.attrs.get("units", unit)
+            unit, desc = TASK_VARIABLES.get(name, ("", f"recorded variable {name!r}"))
+            desc, unit = da.attrs.get("long_name", desc), da.attrs.get("units", unit) or "n.a."
             _module(nwb, "behavior").add(_series(name, da, timing, desc, unit))
     if len(pose) == 3:
         _add_pose(_module(nwb, "behavior"), rec, timing)

@@ -31,13 +31,13 @@ from neurorat._chunks import scan_in_chunks
 from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
 from neurorat.agent import BrainConfig, RatBrain
+from neurorat.constants import DEFAULT_PHYSICS, DEFAULT_REWARDS, MODE_LABELS, STAGES
 from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
+from neurorat.experiments.plus_maze_records import plus_maze_schema
 from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr, provenance
 
-STAGES = ("pretraining", "training", "recall")
 MIN_LANES = 2
-REWARDS = (7.0, 5.0, 3.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,7 +88,7 @@ class PlusMazeExperiment:
 
     def __init__(
         self,
-        physics: str = "kinematic",
+        physics: str = DEFAULT_PHYSICS,
         protocol: PlusMazeProtocol = PlusMazeProtocol(),
         config: BrainConfig | None = None,
         maze: Maze | None = None,
@@ -100,11 +100,24 @@ class PlusMazeExperiment:
         self.env = PlusMaze(
             physics,
             maze or maze_for_brain(),
-            rewards=REWARDS,
+            rewards=DEFAULT_REWARDS,
             control_dt=config.control_dt,
             shuffle_rewards=True,
         )
         self.brain = RatBrain(config, robot=self.env.maze.robot, **module_params)
+        landmarks = [lm.name for lm in self.env.maze.landmarks]
+        self.schema = plus_maze_schema(self.brain.circuit, protocol.total, landmarks)
+        """What a run records (:mod:`neurorat.experiments.plus_maze_records` and the brain's
+        circuit populations)."""
+        over_time = [v for v in self.schema.variables if "time" in v.dims]
+        self._step_names = {
+            level: tuple(v.name for v in over_time if level == "full" or v.recorded == level)
+            for level in ("always", "full")
+        }
+        self._final_names = tuple(v.name for v in self.schema.variables if "time" not in v.dims)
+        self._record_keys = {
+            v.source.split(".", 1)[1] for v in over_time if v.source.startswith("brain.")
+        }
         self._compiled = {}
 
     # ------------------------------------------------------------------ closed loop
@@ -125,40 +138,28 @@ class PlusMazeExperiment:
         brain_state, wheels, record = self.brain.step(params, brain_state, obs)
         env_state = self.env.step(env_state, wheels)
         env_state, pstate = self._protocol(env_state, pstate, k)
-        task = env_state.info["task"]
-        behaviour = {
-            "x": env_state.metrics["x"],
-            "y": env_state.metrics["y"],
-            "yaw": env_state.metrics["yaw"],
-            "lit": task.lit,
-            "touching": task.touching,
-            "reward": env_state.reward,
-            "centre_entered": task.centre_entered,
-            "arm_reward": pstate.arm_reward,
-            "wheels": record["wheels"],
-            "mode": record["mode"],
-            "clean_selection": record["clean_selection"],
-            "closely_fought": record["closely_fought"],
-            "landmark_occluded": record["landmark_occluded"],
-            "recruited": record["recruited"],
-            "corrected": record["corrected"],
+        self._check_record(record)
+        sources = {
+            "env": env_state,
+            "task": env_state.info["task"],
+            "protocol": pstate,
+            "obs": obs,
+            "brain": record,
         }
-        if full:
-            inputs = self.brain.circuit.inputs  # the populations they drive are recorded
-            behaviour |= {k: v for k, v in record.items() if k not in behaviour and k not in inputs}
-            behaviour |= {
-                "sensor_whiskers": obs.whiskers,
-                "sensor_odometry": obs.odometry,
-                "sensor_gyro": obs.gyro,
-                "sensor_battery": obs.battery,
-                "sensor_centre_floor": obs.centre_floor,
-                "sensor_landmark_direction": obs.vision.landmark_direction,
-                "sensor_landmark_visible": obs.vision.landmark_visible,
-                "sensor_panel_direction": obs.vision.panel_direction,
-                "sensor_panel_size": obs.vision.panel_size,
-                "sensor_panel_lit": obs.vision.panel_lit,
-            }
-        return (env_state, brain_state, pstate), behaviour
+        names = self._step_names["full" if full else "always"]
+        return (env_state, brain_state, pstate), {
+            name: read_source(sources, self.schema.variable(name).source) for name in names
+        }
+
+    def _check_record(self, record) -> None:
+        """Every key of the brain's record is declared (a variable, a population or an input)."""
+        known = self._record_keys | set(self.brain.circuit.inputs)
+        for key in record:
+            if key not in known:
+                raise KeyError(
+                    f"the brain records {key!r}, which neurorat/experiments/plus_maze_records.py "
+                    "does not declare: add it to RECORDING (name, dims, units, meaning, source)"
+                )
 
     def _protocol(self, env_state, pstate, k):
         """Lights and rewards after step ``k`` (0-based).
@@ -282,80 +283,43 @@ class PlusMazeExperiment:
         records = {k: np.concatenate([p[k] for p in pieces], axis=1) for k in pieces[0]}
         return records, carry
 
-    @staticmethod
-    def _final_records(carry) -> dict:
-        """What the brain holds at the end: the place map and its values (dim ``cell``)."""
+    def _final_records(self, carry) -> dict:
+        """What the brain holds at the end (the place map and its values, dim ``cell``): the
+        declared variables read from ``final.<field>``."""
         _, brain, _ = carry
         return {
-            "place_recruited_at": np.asarray(brain.hippocampus.recruited_at),
-            "place_estimate": np.asarray(brain.hippocampus.place),
-            "place_value": np.asarray(brain.amygdala.place_value),
-            "place_has_stimulus": np.asarray(brain.hippocampus.has_stimulus),
+            name: np.asarray(read_source({"final": brain}, self.schema.variable(name).source))
+            for name in self._final_names
         }
 
     # ------------------------------------------------------------------ recordings
     def to_dataset(self, records, seeds, lesions, batched: bool) -> xr.Dataset:
-        """Stacked step records -> Dataset with dims (condition?, seed?, time, ...)."""
-        circuit = self.brain.circuit
-        specs = circuit.populations
-        dims_of = {name: spec.dim for name, spec in specs.items()}
-        coords_of = {spec.dim: spec.coords for spec in specs.values() if spec.coords}
+        """Stacked step records -> Dataset with dims (condition?, seed?, time, ...): each
+        variable's dims, ``long_name`` and ``units`` from :attr:`schema`."""
+        schema = self.schema
         lead = ("condition", "seed") if batched else ()
-        extra = {
-            "wheels": ("wheel",),
-            "lit": ("arm",),
-            "touching": ("arm",),
-            "arm_reward": ("arm",),
-            "dorsal_selected": ("dorsal_channel",),
-            "ventral_selected": ("sector",),
-            "pi_position": ("xy",),
-            "sensor_whiskers": ("whisker",),
-            "sensor_odometry": ("wheel",),
-            "sensor_landmark_direction": ("landmark",),
-            "sensor_landmark_visible": ("landmark",),
-            "sensor_panel_direction": ("panel_slot",),
-            "sensor_panel_size": ("panel_slot",),
-            "sensor_panel_lit": ("panel_slot",),
-        }
-        final = {
-            "place_recruited_at": ("cell",),
-            "place_estimate": ("cell", "xy"),
-            "place_value": ("cell",),
-            "place_has_stimulus": ("cell",),
-        }
         data = {}
         for name, values in records.items():
             if batched:
                 values = values.reshape(len(lesions), len(seeds), *values.shape[1:])
-            if name in final:
-                dims = final[name]
-            elif name in dims_of:
-                dims = ("time", dims_of[name])
-            else:
-                dims = ("time", *extra.get(name, ()))
-            data[name] = ((*lead, *dims), values)
-        n = self.protocol.total
+            var = schema.variable(name)
+            data[name] = ((*lead, *var.dims), values, var.attrs)
+        step = np.arange(self.protocol.total)
         dt = self.env.control_dt
-        step = np.arange(n)
         coords = {
-            "time": ("time", (step + 1) * dt, {"units": "s"}),
+            "time": ("time", (step + 1) * dt),
             "step": ("time", step),
             "stage": ("time", np.array(STAGES)[self.protocol.stage_of(step)]),
-            "arm": ["east", "north", "west", "south"],
-            "wheel": ["left", "right"],
-            "xy": ["x", "y"],
-            "landmark": [lm.name for lm in self.env.maze.landmarks],
         }
-        for dim, labels in coords_of.items():
-            if any(dim in d[0] for d in data.values()):
-                coords[dim] = list(labels)
-        if "ventral_selected" in data:
-            coords["sector"] = list(coords_of.get("sector", range(8)))
+        used_dims = {dim for dims, *_ in data.values() for dim in dims}
+        for dim in schema.dims:
+            if dim.coords is not None and dim.name in used_dims:
+                coords[dim.name] = list(dim.coords)
         if batched:
             coords["condition"] = [str(x) for x in lesions]
             coords["seed"] = seeds
-        ds = xr.Dataset(data, coords=coords)
-        used = [circuit.parameter_values(x) for x in lesions]
+        ds = schema.annotate(xr.Dataset(data, coords=coords))
+        used = [self.brain.circuit.parameter_values(x) for x in lesions]
         ds.attrs.update(
             dt=dt,
             physics=self.physics,
@@ -366,10 +330,29 @@ class PlusMazeExperiment:
             seed=int(seeds[0]) if not batched else json_attr(seeds),
             protocol=json_attr(dataclasses.asdict(self.protocol)),
             brain=json_attr(dataclasses.asdict(self.brain.config)),
-            mode_labels=json_attr(["fixed_action", "orienting", "stopped", "random_turn"]),
+            mode_labels=json_attr(list(MODE_LABELS)),
             **provenance(),
         )
         return ds
+
+
+def read_source(sources: dict, path: str):
+    """The value at dotted ``path`` in ``sources``, as a variable's ``source`` declares it
+    (:mod:`neurorat.experiments.plus_maze_records`): ``"obs.vision.panel_lit"`` is attribute
+    (or key) ``vision``, then ``panel_lit``, of ``sources["obs"]``; in a dict the rest of the
+    path is first tried as one key (``"brain.dorsal.gpi"``: the record's ``"dorsal.gpi"``)."""
+    head, *rest = path.split(".")
+    value = sources[head]
+    while rest:
+        if isinstance(value, dict):
+            whole = ".".join(rest)
+            if whole in value:
+                return value[whole]
+            value = value[rest[0]]
+        else:
+            value = getattr(value, rest[0])
+        rest = rest[1:]
+    return value
 
 
 def _stack(trees):

@@ -10,8 +10,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from neurorat.constants import STAGES  # noqa: E402
 from neurorat.environments import plot_maze  # noqa: E402
-from neurorat.experiments.plus_maze_metrics import STAGES, place_map, reward_order, trials  # noqa: E402
+from neurorat.experiments.plus_maze_metrics import place_map, reward_order, trials  # noqa: E402
 
 
 def plot_trajectory(ds: xr.Dataset, maze, stage: str, ax=None):

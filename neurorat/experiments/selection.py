@@ -25,6 +25,7 @@ from neurorat.circuits.selection import (
 )
 from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr
+from neurorat.records import Attr, Dim, Schema, Variable
 from neurorat.simulation import simulate
 
 PHASES = (
@@ -42,6 +43,47 @@ PHASE_DURATION = 1.0
 
 SWEEP_STEP = 0.05
 """Salience grid step of the two-channel sweep (Prescott et al. 2006)."""
+
+RECORDING = Schema(
+    "selection",
+    dims=(
+        Dim("time", "steps of dt"),
+        Dim("channel", "the basal ganglia's action channels, numbered from 1"),
+    ),
+    coords=(
+        Variable("time", ("time",), "s", "end of each step, (i + 1) * dt", "float64"),
+        Variable("phase", ("time",), "", "phase number (1-5) of each step", "int64"),
+    ),
+    variables=(
+        Variable(
+            "salience", ("time", "channel"), "1", "the input schedule: each channel's salience"
+        ),
+    ),
+    attrs=(
+        Attr("dt", "time step (s)"),
+        Attr("duration", "run length (s)"),
+        Attr("lesion", "the lesion string (a JSON list of them for several conditions)"),
+        Attr("seed", "the noise seed"),
+        Attr("circuit", "the circuit's name"),
+        Attr("structure", "JSON of the circuit's structure (`circuit.to_dict()`)"),
+        Attr("parameters", "JSON of the circuit parameters used (e.g. the dopamine level)"),
+        Attr("neurorat_version", "the neurorat version that wrote it"),
+        Attr("command_line", "the command that wrote it (`-` from Python)"),
+        Attr("variant", "basal ganglia variant (`gpr2001`, ...)"),
+        Attr("phases", "JSON list of the phase labels (`rest`, `c1=0.4`, ...)"),
+        Attr("phase_duration", "seconds per phase"),
+        Attr("experiment", "a one-line description"),
+    ),
+)
+"""What :func:`standard_experiment` records (``selection.nc``), besides the circuit's nuclei
+(:func:`selection_schema` adds them)."""
+
+
+def selection_schema(circuit, steps: int | None = None) -> Schema:
+    """:data:`RECORDING` with the populations of ``circuit`` (a basal ganglia circuit) over
+    ``(time, channel)`` and, if given, the number of ``steps``."""
+    schema = RECORDING.with_circuit(circuit)
+    return schema if steps is None else schema.extended(dims=[Dim("time", "", size=int(steps))])
 
 
 def standard_schedule(n_channels: int = 6, dt: float = 0.001, phase_duration=PHASE_DURATION):
@@ -106,8 +148,9 @@ def standard_experiment(
     salience, phase = standard_schedule(n_channels, dt, phase_duration)
     _check_lesions(circuit, lesion, salience.shape[0], dt, "the selection experiment")
     ds = simulate(circuit, {"salience": salience}, dt, lesion=lesion)
-    ds["salience"] = (("time", "channel"), salience)
-    ds = ds.assign_coords(phase=("time", phase))
+    declared = RECORDING.variable("salience")
+    ds["salience"] = (declared.dims, salience)
+    ds = selection_schema(circuit).annotate(ds.assign_coords(phase=("time", phase)))
     ds.attrs.update(
         variant=_variant_of(circuit, variant),
         phases=json_attr([label for label, _ in PHASES]),
@@ -289,12 +332,14 @@ from neurorat.experiments.selection_plots import plot_selection, plot_sweep  # n
 __all__ = [
     "PHASES",
     "PHASE_DURATION",
+    "RECORDING",
     "SWEEP_STEP",
     "efficiency_sweep",
     "format_phase_table",
     "phase_table",
     "plot_selection",
     "plot_sweep",
+    "selection_schema",
     "standard_experiment",
     "standard_schedule",
 ]

@@ -22,6 +22,7 @@ import xarray as xr
 
 from neurorat import _interrupt
 from neurorat._seeds import SeedError, check_seed, check_seeds, parse_seeds
+from neurorat.constants import DEFAULT_PHYSICS
 from neurorat.lesion import Lesion, LesionError
 from neurorat.recording import json_attr, provenance, save
 from neurorat.studies import store
@@ -344,7 +345,7 @@ def plan_study(
     protocol: str,
     conditions,
     seeds=None,
-    physics: str = "kinematic",
+    physics: str = DEFAULT_PHYSICS,
     *,
     out=None,
     batch_size: int = 16,
@@ -610,7 +611,7 @@ def study(
     protocol: str,
     conditions,
     seeds=None,
-    physics: str = "kinematic",
+    physics: str = DEFAULT_PHYSICS,
     *,
     out=None,
     batch_size: int = 16,

@@ -27,8 +27,9 @@ import json
 import threading
 import uuid
 
+from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
 from neurorat.studies import core, store
-from neurorat.studies.protocols import PHYSICS, StudyError, make_protocol
+from neurorat.studies.protocols import StudyError, make_protocol
 
 CONNECT_TIMEOUT = 10.0
 """Seconds to wait for a scheduler address to answer before the study is refused."""
@@ -101,7 +102,7 @@ def task_spec(plan: core.StudyPlan) -> dict:
     p = plan.protocol
     return {
         "protocol": p.name,
-        "physics": p.physics if p.physics in PHYSICS else PHYSICS[0],  # selection ignores it
+        "physics": p.physics if p.physics in PHYSICS else DEFAULT_PHYSICS,  # selection ignores it
         "options": dict(getattr(p, "options", {}) or {}),
         "parameters": p.parameters(),
         "lesions": list(plan.conditions.values()),

@@ -23,10 +23,13 @@ import math
 import numpy as np
 import xarray as xr
 
-from neurorat._names import nearest, unknown_name_message
+from neurorat._names import unknown_name_message
+from neurorat.constants import STAGES, check_physics
+from neurorat.experiments.plus_maze_records import METRICS, RUN_ARRAYS
+from neurorat.experiments.plus_maze_records import metric_docs as docs_of
 from neurorat.lesion import Lesion, check_windows
+from neurorat.records import Schema, Variable
 
-PHYSICS = ("kinematic", "brax")
 RECORDING_PREFIX = "rec_"
 """Recorded variables of a ``record=True`` study are named ``rec_<name>`` (``rec_x``,
 ``rec_place_cells``, ``rec_ventral.gpi``) so they never clash with a metric."""
@@ -83,7 +86,10 @@ class StudyProtocol:
     """Interface of a study protocol (see the module docstring)."""
 
     name: str = ""
+    metrics: Schema = Schema("none")
+    """The declaration of a run's scalar metrics (:mod:`neurorat.records`)."""
     metric_docs: dict[str, tuple[str, str]] = {}
+    """``name -> (meaning, units)`` of each metric, from :attr:`metrics`."""
     key_metrics: tuple[str, ...] = ()
     coords: dict[str, list] = {}
     recording_bytes_per_step: int = 0
@@ -133,47 +139,6 @@ class StudyProtocol:
 
 
 # ---------------------------------------------------------------------------------- plus maze
-PLUS_MAZE_METRICS = {
-    **{
-        f"clean_selection_{s}": (f"fraction of control steps with a clean selection ({s})", "1")
-        for s in ("pretraining", "training", "recall", "overall")
-    },
-    **{
-        f"closely_fought_{s}": (
-            f"fraction of control steps with a closely fought selection ({s})",
-            "1",
-        )  # fmt: skip
-        for s in ("pretraining", "training", "recall", "overall")
-    },
-    "landmark_occluded_total": ("control steps with the landmark occluded", "steps"),
-    "landmark_occluded_with_indecision": (
-        "landmark-occluded steps without a clean selection",
-        "steps",
-    ),  # fmt: skip
-    "landmark_occluded_with_dorsal_control": (
-        "landmark-occluded steps under dorsal (fixed action) control",
-        "steps",
-    ),  # fmt: skip
-    "pretraining_descending": ("1 if the first pre-training trial visited 7, 5, 3, 1", "1"),
-    "pretraining_first_trial_visits": ("arms reached in the first pre-training trial", "arms"),
-    "pretraining_trials": ("pre-training trials started", "trials"),
-    "recall_descending": (
-        "1 if the first recall trial visited 7, 5, 3, 1 (the paper's test)",
-        "1",
-    ),  # fmt: skip
-    "recall_descending_fraction": (
-        "fraction of complete recall trials in descending order of reward (NaN: none complete)",
-        "1",
-    ),
-    "recall_first_trial_visits": ("arms reached in the first recall trial", "arms"),
-    "recall_trials": ("recall trials started", "trials"),
-    "recall_complete_trials": ("recall trials that reached all four arms", "trials"),
-    "recall_visits": ("arm visits (lights turned off by a touch) over all recall trials", "arms"),
-    "training_rewards": ("rewarded control steps in training", "steps"),
-    "place_cells": ("place cells recruited", "cells"),
-    "value_places": ("place cells associated with a reward value", "cells"),
-    "drift_corrections": ("path-integration drift corrections", "count"),
-}
 PLUS_MAZE_KEY_METRICS = (
     "clean_selection_overall",
     "closely_fought_recall",
@@ -187,20 +152,23 @@ PLUS_MAZE_KEY_METRICS = (
 
 
 def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
-    """Scalar metrics and per-run arrays from the nested :func:`plus_maze_metrics` dict."""
+    """Scalar metrics and per-run arrays from the nested :func:`plus_maze_metrics` dict: the
+    variables that :data:`~neurorat.experiments.plus_maze_records.METRICS` and
+    :data:`~neurorat.experiments.plus_maze_records.RUN_ARRAYS` declare (a mismatch is a
+    ``RuntimeError``)."""
     from neurorat.experiments.plus_maze_metrics import is_descending
 
     out = {}
     for group in ("clean_selection", "closely_fought"):
-        for stage, value in m[group].items():
-            out[f"{group}_{stage}"] = float(value)
+        for stage in (*STAGES, "overall"):
+            out[f"{group}_{stage}"] = float(m[group][stage])
     for key, value in m["landmark_occluded_steps"].items():
         out[f"landmark_occluded_{key}"] = int(value)
     pre, rec = list(m["pretraining_order"]), list(m["recall_order"])
     out["pretraining_descending"] = int(is_descending(pre))
     out["pretraining_first_trial_visits"] = len(pre)
     out["pretraining_trials"] = len(m["pretraining_trials"])
-    out["recall_descending"] = int(rec == [7, 5, 3, 1])
+    out["recall_descending"] = int(is_descending(rec))
     out["recall_descending_fraction"] = float(m["recall_descending_fraction"])
     out["recall_first_trial_visits"] = len(rec)
     out["recall_trials"] = len(m["recall_trials"])
@@ -212,11 +180,18 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
     def padded(order):
         return np.array((list(order) + [0] * 4)[:4], np.int64)
 
-    extra = {
-        "recall_order": (("visit",), padded(rec)),
-        "pretraining_order": (("visit",), padded(pre)),
-        "arm_reward": (("arm",), np.asarray(m["arm_reward"], np.int64)),
+    arrays = {
+        "recall_order": padded(rec),
+        "pretraining_order": padded(pre),
+        "arm_reward": np.asarray(m["arm_reward"], np.int64),
     }
+    if list(out) != list(METRICS.names()) or list(arrays) != list(RUN_ARRAYS.names()):
+        raise RuntimeError(
+            "the flattened plus-maze metrics differ from their declaration in "
+            "neurorat/experiments/plus_maze_records.py: "
+            f"{sorted(set(out) ^ set(METRICS.names()) | set(arrays) ^ set(RUN_ARRAYS.names()))}"
+        )
+    extra = {name: (RUN_ARRAYS.variable(name).dims, value) for name, value in arrays.items()}
     return out, extra
 
 
@@ -234,12 +209,15 @@ class PlusMazeStudy(StudyProtocol):
     :class:`~neurorat.experiments.plus_maze.PlusMazeProtocol` fields)."""
 
     name = "plus_maze"
-    metric_docs = PLUS_MAZE_METRICS
+    metrics = METRICS
+    metric_docs = docs_of(METRICS)
     key_metrics = PLUS_MAZE_KEY_METRICS
-    coords = {"arm": ["east", "north", "west", "south"], "visit": [1, 2, 3, 4]}
+    coords = {d.name: list(d.coords) for d in RUN_ARRAYS.dims}
     recording_bytes_per_step = 1100  # a full recording: ~11 MB per 10,250-step run
     trace_bytes_per_step = 200  # 16 lanes of 10,250 steps: ~30 MB without record
-    extra_values = 12  # recall_order, pretraining_order, arm_reward
+    extra_values = sum(
+        math.prod(RUN_ARRAYS.dim(d).size for d in v.dims) for v in RUN_ARRAYS.variables
+    )  # recall_order, pretraining_order, arm_reward: 12
 
     def __init__(self, physics: str, options=None):
         from neurorat.experiments.plus_maze import PlusMazeProtocol
@@ -285,22 +263,62 @@ class PlusMazeStudy(StudyProtocol):
 SELECTION_PHASES = 5
 
 
-def _selection_metric_docs():
-    docs = {
-        "resting_level": ("mean GPi output at the end of the resting phase 1", "a.u."),
-        "clean_switch": (
-            "1 if channel 1 is cleanly selected in phase 2 and channel 2 in phase 3",
+def _selection_metrics() -> Schema:
+    variables = [
+        Variable(
+            "resting_level",
+            (),
+            "a.u.",
+            "mean GPi output at the end of the resting phase 1",
+            "float64",
+        ),
+        Variable(
+            "clean_switch",
+            (),
             "1",
-        ),  # fmt: skip
-        "clean_phases": ("phases (of 5) with exactly one channel dis-inhibited", "phases"),
-    }
+            "1 if channel 1 is cleanly selected in phase 2 and channel 2 in phase 3",
+            "int64",
+        ),
+        Variable(
+            "clean_phases",
+            (),
+            "phases",
+            "phases (of 5) with exactly one channel dis-inhibited",
+            "int64",
+        ),
+    ]
     for p in range(1, SELECTION_PHASES + 1):
-        docs[f"selected_phase{p}"] = (f"channel selected at the end of phase {p} (-1: none)", "")
-        docs[f"clean_phase{p}"] = (f"1 if the selection at the end of phase {p} is clean", "1")
+        variables += [
+            Variable(
+                f"selected_phase{p}",
+                (),
+                "",
+                f"channel selected at the end of phase {p} (-1: none)",
+                "int64",
+            ),
+            Variable(
+                f"clean_phase{p}",
+                (),
+                "1",
+                f"1 if the selection at the end of phase {p} is clean",
+                "int64",
+            ),
+        ]
         for c in (1, 2):
-            docs[f"efficiency_c{c}_phase{p}"] = (
-                f"selection efficiency of channel {c} at the end of phase {p}", "1")  # fmt: skip
-    return docs
+            variables.append(
+                Variable(
+                    f"efficiency_c{c}_phase{p}",
+                    (),
+                    "1",
+                    f"selection efficiency of channel {c} at the end of phase {p}",
+                    "float64",
+                )
+            )
+    return Schema("selection_metrics", variables=variables)
+
+
+SELECTION_METRICS = _selection_metrics()
+"""The scalar metrics of one run of the selection experiment in a study."""
 
 
 class SelectionStudy(StudyProtocol):
@@ -308,7 +326,8 @@ class SelectionStudy(StudyProtocol):
     ``variant``, ``n_channels``, ``dopamine``, ``dt``, ``phase_duration``)."""
 
     name = "selection"
-    metric_docs = _selection_metric_docs()
+    metrics = SELECTION_METRICS
+    metric_docs = docs_of(SELECTION_METRICS)
     key_metrics = (
         "efficiency_c1_phase2",
         "efficiency_c2_phase3",
@@ -407,8 +426,8 @@ def protocol_name(name: str) -> str:
 def make_protocol(name: str, physics: str, options=None) -> StudyProtocol:
     """Build the study protocol ``name`` for ``physics`` (validated)."""
     key = protocol_name(name)
-    if not isinstance(physics, str) or physics not in PHYSICS:
-        guess = nearest(str(physics), PHYSICS)
-        hint = f"; did you mean {guess!r}?" if guess else ""
-        raise StudyError(f"unknown physics {physics!r}{hint} (valid: {', '.join(PHYSICS)})")
+    try:
+        check_physics(physics)
+    except ValueError as error:
+        raise StudyError(str(error)) from None
     return PROTOCOLS[key](physics, options)

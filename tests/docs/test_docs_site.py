@@ -26,6 +26,7 @@ API_PAGES = (
     "analysis",
     "plots",
     "experiments",
+    "records",
 )
 
 

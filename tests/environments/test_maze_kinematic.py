@@ -102,7 +102,7 @@ def test_nan_and_out_of_range_commands(env, run):
 
 
 def test_bad_physics_name_suggests_nearest():
-    with pytest.raises(ValueError, match=r"physics='kinematics'.*did you mean 'kinematic'"):
+    with pytest.raises(ValueError, match=r"physics 'kinematics'.*did you mean 'kinematic'"):
         PlusMaze("kinematics")
     with pytest.raises(ValueError, match=r"'brax', 'kinematic'"):
         PlusMaze("mujoco")
