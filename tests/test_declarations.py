@@ -84,6 +84,24 @@ def test_an_undeclared_brain_record_is_refused(experiment):
     experiment._check_record({"wheels": 0, "dorsal.gpi": 0, "whiskers": 0})  # declared ones pass
 
 
+def test_sources_are_read_by_attribute_key_and_dotted_key():
+    from types import SimpleNamespace
+
+    from neurorat.experiments.plus_maze import read_source
+
+    obs = SimpleNamespace(vision=SimpleNamespace(panel_lit=[True]), gyro=0.5)
+    sources = {"obs": obs, "brain": {"dorsal.gpi": 1, "wheels": 2}, "env": SimpleNamespace(
+        metrics={"x": 3.0})}  # fmt: skip
+    assert read_source(sources, "obs.vision.panel_lit") == [True]
+    assert read_source(sources, "brain.dorsal.gpi") == 1
+    assert read_source(sources, "env.metrics.x") == 3.0
+    with pytest.raises(AttributeError):
+        read_source(sources, "obs.vision.panel_lt")
+    # every declared source names a sensed, task, protocol, environment or brain value
+    heads = {v.source.split(".")[0] for v in pm.RECORDING.variables}
+    assert heads == {"env", "task", "protocol", "obs", "brain", "final"}
+
+
 def test_the_selection_recording_holds_what_is_declared():
     from neurorat.experiments.selection import selection_schema, standard_experiment
 

@@ -717,4 +717,3 @@ def _coords(coords, n, name):
     if len(coords) != n:
         raise CircuitError(f"coords of {name!r} must have {n} entries, got {len(coords)}")
     return coords
-

@@ -37,9 +37,7 @@ def recording_tables() -> dict[str, str]:
     return {
         "plus_maze.dims": dims_table(plus),
         "plus_maze.coords": variables_table(plus, coords=True),
-        "plus_maze.variables": variables_table(
-            plus, lambda v: "time" in v.dims and v.name in own
-        ),
+        "plus_maze.variables": variables_table(plus, lambda v: "time" in v.dims and v.name in own),
         "plus_maze.populations": variables_table(plus, lambda v: v.name not in own),
         "plus_maze.final": variables_table(plus, lambda v: "time" not in v.dims),
         "plus_maze.attrs": attrs_table(plus),
