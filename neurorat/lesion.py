@@ -14,8 +14,13 @@ The string form, shared by the Python API and the command line (see ``docs/lesio
     stn@1.0:2.0          silence the STN from t = 1.0 s to t = 2.0 s (seconds by default)
     amygdala@5000:6500steps   the same with a window counted in simulation steps
     dopamine=0.05        set the dopamine parameter (lambda) to 0.05
+    learning(place_cells->amygdala)           stop a plastic projection's learning
+    learning(place_cells->amygdala)=0.5@0:300 halve its weight change from 0 s to 300 s
     stn=0.5+gpe->gpi     several terms combined with '+'
     sham / intact        no lesion
+
+This module is the grammar only: what the names refer to is resolved against a circuit, once,
+by :func:`neurorat.circuits.resolve_lesion`.
 
 Rules that keep a lesion from being a silent no-op or a silent surprise:
 
@@ -33,7 +38,8 @@ Rules that keep a lesion from being a silent no-op or a silent surprise:
   holds for the same name written twice (checked when terms are parsed or added with ``+``, so
   repeated ``--lesion`` options are covered) and for different names reaching the same population
   (an area and one of its populations, ``stn`` and ``dorsal.stn``; checked against the circuit).
-  Terms on *different* targets combine freely (``stn+gpe->stn``).
+  Terms on *different* targets combine freely (``stn+gpe->stn``). A projection and its learning
+  are different targets (``a->b+learning(a->b)`` cuts the projection and stops its learning).
 """
 
 from __future__ import annotations
@@ -56,6 +62,7 @@ _WINDOW = re.compile(
     rf"^(?P<start>{_NUMBER})?\s*:\s*(?P<stop>{_NUMBER})?\s*(?P<unit>s|ms|steps|step)?$"
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
+_LEARNING = re.compile(r"^learning\s*\(\s*(?P<inner>.*?)\s*\)$")
 
 
 class LesionError(ValueError):
@@ -66,13 +73,15 @@ class LesionError(ValueError):
 class LesionTerm:
     """One lesion term: ``target`` (``name`` or ``source->target``), a gain (or a parameter
     level), and an optional window ``[start, stop)`` in ``unit`` (``"s"``, ``"ms"`` or
-    ``"steps"``)."""
+    ``"steps"``). ``learning`` makes the gain act on the learning of the plastic projection
+    ``target`` (written ``learning(target)``) instead of on its weight."""
 
     target: str
     value: float | None = None
     start: float | None = None
     stop: float | None = None
     unit: str = "s"
+    learning: bool = False
 
     @property
     def is_projection(self) -> bool:
@@ -95,8 +104,13 @@ class LesionTerm:
         stop = math.inf if self.stop is None else self.stop * scale
         return start, stop
 
+    @property
+    def key(self) -> str:
+        """What the term acts on, as written: ``target``, or ``learning(target)``."""
+        return f"learning({self.target})" if self.learning else self.target
+
     def __str__(self) -> str:
-        text = self.target
+        text = self.key
         if self.value is not None:
             text += f"={self.value:g}"
         if self.has_window:
@@ -112,8 +126,9 @@ class Lesion:
     """A combination of lesion terms; ``Lesion()`` is the intact (sham) brain.
 
     Build one from its string form with :meth:`parse` (``Lesion.parse("stn=0.5+gpe->gpi")``),
-    with :meth:`silence`, or by adding lesions (``a + b``). Check it against a circuit with
-    :meth:`validate`; turn it into gains with ``circuit.params(lesion=...)``.
+    with :meth:`silence`, or by adding lesions (``a + b``). Resolve it against a circuit (names,
+    ranges, windows) with :func:`neurorat.circuits.resolve_lesion`, which gives the gain table
+    the compiled step reads.
     """
 
     terms: tuple[LesionTerm, ...] = ()
@@ -121,10 +136,10 @@ class Lesion:
     def __post_init__(self):
         for i, term in enumerate(self.terms):
             for other in self.terms[:i]:
-                if other.target == term.target and windows_overlap(other, term):
+                if other.key == term.key and windows_overlap(other, term):
                     raise LesionError(
                         f"lesion {'+'.join(str(t) for t in self.terms)!r} names "
-                        f"{term.target!r} twice at overlapping times ({str(other)!r} and "
+                        f"{term.key!r} twice at overlapping times ({str(other)!r} and "
                         f"{str(term)!r}): gains would multiply and a parameter would be set "
                         "twice, so write each target once per time window (one gain, the "
                         "fraction kept overall, e.g. 'stn=0.25' for 'stn=0.5+stn=0.5'; one level "
@@ -167,14 +182,6 @@ class Lesion:
         """True when the lesion changes nothing."""
         return not self.terms
 
-    def validate(self, circuit, dt: float | None = None) -> Lesion:
-        """Check every target against ``circuit``; raise :class:`LesionError` naming the bad
-        part and the nearest valid name, or two terms reaching the same population or
-        projection at overlapping times (``dt`` compares windows in steps with windows in
-        seconds). Returns ``self`` for chaining."""
-        check_repeats([(t, circuit.resolve_lesion_term(t)) for t in self.terms], dt)
-        return self
-
 
 def _split_terms(spec: str) -> list[str]:
     """Split at '+', except a '+' that is a sign inside a number (``=+0.5``, ``1e+3``)."""
@@ -200,6 +207,9 @@ def _parse_term(part: str, spec: str) -> LesionTerm:
     if match is None:
         raise LesionError(f"cannot parse lesion term {part!r} in {spec!r}")
     target = re.sub(r"\s*->\s*", "->", match["target"].strip())
+    learning = _LEARNING.match(target)
+    if learning is not None:
+        target = learning["inner"]
     value = None
     if match["gain"] is not None:
         try:
@@ -224,7 +234,7 @@ def _parse_term(part: str, spec: str) -> LesionTerm:
         unit = window["unit"] or "s"
         if unit == "step":
             unit = "steps"
-    term = LesionTerm(target, value, start, stop, unit)
+    term = LesionTerm(target, value, start, stop, unit, learning is not None)
     _check_term(term, part)
     return term
 
@@ -234,7 +244,7 @@ def _check_term(term: LesionTerm, text: str) -> None:
     if len(names) > 2 or not all(_NAME.match(n) for n in names):
         raise LesionError(
             f"bad lesion target {term.target!r} in {text!r}: expected a population, area or "
-            "parameter name, or a projection 'source->target'"
+            "parameter name, a projection 'source->target', or 'learning(projection)'"
         )
     if term.value is not None and not math.isfinite(term.value):
         raise LesionError(f"lesion value in {text!r} must be finite, got {term.value}")
@@ -259,8 +269,9 @@ def windows_overlap(a: LesionTerm, b: LesionTerm, dt: float | None = None) -> bo
 def check_repeats(resolved, dt: float | None = None) -> None:
     """Refuse two terms that act on the same resolved target at overlapping times.
 
-    ``resolved`` pairs each term with ``circuit.resolve_lesion_term(term)``, i.e. ``(term,
-    (kind, names))``; see the module docstring for the rule."""
+    ``resolved`` pairs each term with what it acts on, ``(term, (kind, names))`` (as
+    :func:`neurorat.circuits.resolve_lesion` finds them); see the module docstring for the
+    rule."""
     seen: dict[str, list[LesionTerm]] = {}
     for term, (_, names) in resolved:
         for name in names:

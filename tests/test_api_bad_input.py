@@ -20,7 +20,7 @@ import neurorat as nr
 from neurorat import Lesion, LesionError
 from neurorat._names import nearest
 from neurorat._seeds import MAX_SEED, SeedError
-from neurorat.circuits import Circuit, basal_ganglia
+from neurorat.circuits import Circuit, basal_ganglia, compile_circuit, resolve_lesion
 from neurorat.experiments import selection as selection_module
 from neurorat.lesion import check_windows
 from neurorat.populations import LeakyIntegrator, Ramp
@@ -123,7 +123,7 @@ def test_simulate_refuses_a_window_outside_the_run_before_compiling(circuit, spe
     with pytest.raises(LesionError, match=r"the simulation \(0.3 s = 300 steps of 0.001 s"):
         run(circuit, spec)
     with pytest.raises(LesionError, match="would never act"):  # also as one of several
-        run(circuit, ["sham", spec])
+        run(circuit, conditions=["sham", spec])
 
 
 def test_a_window_around_one_step_acts_on_that_step(circuit):
@@ -149,7 +149,7 @@ def test_the_selection_experiment_refuses_a_window_outside_its_five_seconds(spec
     with pytest.raises(LesionError, match=r"the selection experiment \(5 s = 5000 steps"):
         selection_module.standard_experiment(lesion=spec)
     with pytest.raises(LesionError, match="would never act"):
-        selection_module.standard_experiment(lesion={"sham": "sham", "late": spec})
+        selection_module.standard_experiment(conditions={"sham": "sham", "late": spec})
 
 
 def test_the_sweep_refuses_a_window_outside_each_run(no_compile):
@@ -229,8 +229,8 @@ def test_the_plus_maze_refuses_repeated_seeds_and_conditions(maze, no_maze_run):
 
 def test_the_plus_maze_brain_reports_the_parameters_a_lesion_sets(maze):
     circuit = maze.brain.circuit
-    assert circuit.parameter_values() == {"dopamine": 0.2}
-    assert circuit.parameter_values("stn+dopamine=0.05") == {"dopamine": 0.05}
+    assert resolve_lesion(None, circuit).parameter_values() == {"dopamine": 0.2}
+    assert resolve_lesion("stn+dopamine=0.05", circuit).parameter_values() == {"dopamine": 0.05}
 
 
 # ------------------------------------------------------------------ item 3: provenance
@@ -238,16 +238,16 @@ def test_simulate_records_the_parameters_it_used(circuit):
     assert json.loads(run(circuit).attrs["parameters"]) == {"gain_mod": 0.0}
     ds = run(circuit, "a=0.5+gain_mod=-0.5")
     assert json.loads(ds.attrs["parameters"]) == {"gain_mod": -0.5}
-    both = run(circuit, {"sham": "sham", "low": "gain_mod=-0.5"})
+    both = run(circuit, conditions={"sham": "sham", "low": "gain_mod=-0.5"})
     assert json.loads(both.attrs["parameters"]) == {"sham": {"gain_mod": 0.0},
                                                     "low": {"gain_mod": -0.5}}  # fmt: skip
-    given = run(circuit, params=circuit.params(gain_mod=0.25))
+    given = run(circuit, params=compile_circuit(circuit, 0.001).params(gain_mod=0.25))
     assert json.loads(given.attrs["parameters"]) == {"gain_mod": 0.25}
 
 
 def test_simulate_refuses_params_together_with_a_lesion(circuit, no_compile):
     with pytest.raises(ValueError, match="either params= or lesion="):
-        run(circuit, "a", params=circuit.params())
+        run(circuit, "a", params=compile_circuit(circuit, 0.001).params())
 
 
 def test_a_dopamine_lesion_overrides_the_dopamine_argument_and_is_recorded():
@@ -309,7 +309,7 @@ def test_suggestions_ignore_case():
     assert nearest("STN", ["stn", "gpe", "gpi"]) == "stn"
     assert nearest("Dorsal.GPI", ["dorsal.gpi", "ventral.gpi", "dorsal.gpe"]) == "dorsal.gpi"
     with pytest.raises(LesionError, match="did you mean 'stn'"):
-        Lesion.parse("STN").validate(basal_ganglia())
+        resolve_lesion("STN", basal_ganglia())
 
 
 @pytest.mark.parametrize(
@@ -376,12 +376,12 @@ def test_record_names_each_population_once(circuit, no_compile):
 
 def test_two_conditions_that_are_the_same_lesion_are_refused(circuit, no_compile):
     with pytest.raises(ValueError, match="'sham' and 'intact'.*same lesion 'sham'"):
-        run(circuit, ["sham", "intact"])
+        run(circuit, conditions=["sham", "intact"])
     with pytest.raises(ValueError, match="same lesion 'a=0.5'"):
-        run(circuit, ["a=0.5", "a = 0.5"])
+        run(circuit, conditions=["a=0.5", "a = 0.5"])
 
 
 def test_a_dict_labels_repeated_conditions(circuit):
-    ds = run(circuit, {"sham": "sham", "intact": "intact"}, record=["a"])
+    ds = run(circuit, conditions={"sham": "sham", "intact": "intact"}, record=["a"])
     assert list(ds.condition.values) == ["sham", "intact"]
     np.testing.assert_array_equal(ds.a.values[0], ds.a.values[1])

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import neurorat as nr
 from neurorat._seeds import MAX_SEED, SeedError, check_seed, parse_seeds
-from neurorat.circuits import basal_ganglia
+from neurorat.circuits import basal_ganglia, resolve_lesion
 from neurorat.cli import main
 
 CHANNELS = 3
@@ -86,7 +86,8 @@ LESIONS = st.one_of(
 
 def _gains_and_levels(circuit, lesion):
     """What the accepted lesion claims: the gain table's entries and parameter levels."""
-    table, overrides = circuit.lesion_table(lesion, DT)
+    resolved = resolve_lesion(lesion, circuit, DT)
+    table, overrides = resolved.table(), resolved.parameters
     claims_gain = bool(np.any(table[..., 0] != 1.0))
     defaults = {k: v.default for k, v in circuit.parameters.items()}
     claims_level = any(not math.isclose(v, defaults[k]) for k, v in overrides.items())

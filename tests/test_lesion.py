@@ -6,7 +6,7 @@ import pytest
 
 import neurorat as nr
 from neurorat import Lesion, LesionError
-from neurorat.circuits import Circuit
+from neurorat.circuits import Circuit, compile_circuit, resolve_lesion
 from neurorat.populations import LeakyIntegrator, Ramp
 
 
@@ -29,6 +29,10 @@ DRIVE = {"drive": [0.6, 0.4]}
 
 def run(circuit, lesion=None, **kw):
     return nr.simulate(circuit, DRIVE, dt=0.001, duration=0.3, lesion=lesion, **kw)
+
+
+def run_conditions(circuit, conditions, **kw):
+    return nr.simulate(circuit, DRIVE, dt=0.001, duration=0.3, conditions=conditions, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +93,7 @@ def test_parameter_lesion_modulates_weight(circuit, intact):
 
 def test_lesion_stack_vmaps_like_single_runs(circuit):
     lesions = ["sham", "b", "a=0.5+b->c", "a@0.1:0.2", "gain_mod=0.5"]
-    stacked = run(circuit, lesions)
+    stacked = run_conditions(circuit, lesions)
     assert stacked.sizes["condition"] == len(lesions)
     for i, lesion in enumerate(lesions):
         alone = run(circuit, lesion)
@@ -99,25 +103,26 @@ def test_lesion_stack_vmaps_like_single_runs(circuit):
 
 def test_one_compile_for_many_lesions(circuit):
     """Changing the lesion changes data, not the program: the jitted step is reused."""
-    step = jax.jit(circuit.compile(0.001))
-    state = circuit.initial_state()
+    compiled = compile_circuit(circuit, 0.001)
+    step = jax.jit(compiled.step)
+    state = compiled.initial_state()
     drive = {"drive": np.array([0.6, 0.4], np.float32)}
     for lesion in ("sham", "a", "b=0.3", "a->b@0:1"):
-        step(circuit.params(lesion), state, drive)
+        step(compiled.params(lesion), state, drive)
     assert step._cache_size() == 1
 
 
 def test_the_compiled_step_reads_the_gain():
     """Guard against the 'zeroed weight the compiled step no longer reads' pitfall: params built
     after compiling, with a lesion, change the result of the already compiled function."""
-    c = chain()
-    step = jax.jit(c.compile(0.001))
-    state = c.initial_state()
+    compiled = compile_circuit(chain(), 0.001)
+    step = jax.jit(compiled.step)
+    state = compiled.initial_state()
     drive = {"drive": np.array([0.6, 0.4], np.float32)}
     for _ in range(50):
-        state, _ = step(c.params(), state, drive)
-    _, intact = step(c.params(), state, drive)
-    _, lesioned = step(c.params("a->b"), state, drive)
+        state, _ = step(compiled.params(), state, drive)
+    _, intact = step(compiled.params(), state, drive)
+    _, lesioned = step(compiled.params("a->b"), state, drive)
     assert not np.allclose(intact["b"], lesioned["b"])
 
 
@@ -174,17 +179,17 @@ class TestValidation:
 
     def test_missing_projection_suggests_nearest(self, circuit):
         with pytest.raises(LesionError, match="did you mean 'b->c'"):
-            Lesion.parse("b->cc").validate(circuit)
+            resolve_lesion("b->cc", circuit)
 
     def test_gain_out_of_range(self, circuit):
         with pytest.raises(LesionError, match=r"outside \[0, 1\]"):
-            Lesion.parse("a=1.5").validate(circuit)
+            resolve_lesion("a=1.5", circuit)
 
     def test_parameter_needs_level_and_range(self, circuit):
         with pytest.raises(LesionError, match="needs a level"):
-            Lesion.parse("gain_mod").validate(circuit)
+            resolve_lesion("gain_mod", circuit)
         with pytest.raises(LesionError, match="outside the allowed range"):
-            Lesion.parse("gain_mod=3").validate(circuit)
+            resolve_lesion("gain_mod=3", circuit)
 
     def test_window_in_steps(self, circuit, intact):
         ds = run(circuit, "a@100:200steps")
@@ -200,3 +205,39 @@ def test_a_projection_with_its_own_name_can_be_lesioned():
     cut = nr.simulate(c, DRIVE, dt=0.001, duration=0.2, lesion="shortcut")
     assert np.all(cut.c.values[-1] < intact.c.values[-1])
     np.testing.assert_array_equal(cut.a.values, intact.a.values)
+
+
+class TestLearningGrammar:
+    @pytest.mark.parametrize(
+        "spec, canonical",
+        [
+            ("learning(a->b)", "learning(a->b)"),
+            ("learning( a -> b )=0.5@0:300", "learning(a->b)=0.5@0:300"),
+            (
+                "learning(place_cells->amygdala)@0:300steps+stn",
+                "learning(place_cells->amygdala)@0:300steps+stn",
+            ),
+            ("learning(shortcut)", "learning(shortcut)"),
+        ],
+    )
+    def test_round_trip(self, spec, canonical):
+        lesion = Lesion.parse(spec)
+        assert str(lesion) == canonical
+        assert Lesion.parse(str(lesion)) == lesion
+        assert lesion.terms[0].learning
+
+    def test_a_projection_and_its_learning_are_different_targets(self):
+        (cut, learning) = Lesion.parse("a->b+learning(a->b)").terms
+        assert not cut.learning and learning.learning and cut.target == learning.target
+        with pytest.raises(LesionError, match="names 'learning\\(a->b\\)' twice"):
+            Lesion.parse("learning(a->b)+learning(a->b)=0.5")
+
+    def test_a_malformed_learning_target_is_refused(self):
+        with pytest.raises(LesionError, match="bad lesion target"):
+            Lesion.parse("learning(a->b")
+        with pytest.raises(LesionError, match="bad lesion target"):
+            Lesion.parse("learning(a b)")
+
+    def test_a_learning_lesion_on_a_circuit_without_plasticity_is_refused(self, circuit):
+        with pytest.raises(LesionError, match="'a->b' is not plastic.*plastic projections: none"):
+            resolve_lesion("learning(a->b)", circuit)

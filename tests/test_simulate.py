@@ -44,7 +44,7 @@ def test_netcdf_round_trip(circuit, tmp_path):
         {"salience": [0.5, 0.2, 0.0]},
         dt=0.002,
         duration=0.2,
-        lesion=["sham", "striatum=0.5"],
+        conditions=["sham", "striatum=0.5"],
         seed=[0, 1],
     )
     path = nr.save(ds, tmp_path / "rec.nc")
@@ -59,7 +59,7 @@ def test_batched_dims_are_labelled(circuit):
         {"salience": [0.5, 0.2, 0.0]},
         dt=0.002,
         duration=0.2,
-        lesion={"sham": None, "no striatum": "striatum"},
+        conditions={"sham": None, "no striatum": "striatum"},
         seed=[0, 1, 2],
     )
     assert ds.output.dims == ("condition", "seed", "time", "channel")

@@ -29,10 +29,9 @@ from neurorat.agent import amygdala as amy
 from neurorat.agent import hippocampus as hip
 from neurorat.agent import motor, sensory
 from neurorat.agent import parahippocampus as php
-from neurorat.circuits import Circuit, lesion_gains
+from neurorat.circuits import Circuit, compile_circuit, lesion_gains, resolve_lesion
 from neurorat.circuits.basal_ganglia import basal_ganglia
 from neurorat.circuits.selection import CLOSELY_FOUGHT_FRACTION, DISINHIBITION_FRACTION
-from neurorat.lesion import Lesion
 from neurorat.populations import LeakyIntegrator, Ramp
 
 FIXED_ACTIONS = motor.FIXED_ACTIONS
@@ -88,8 +87,9 @@ class BrainConfig:
     dopamine: float = 0.2
 
 
-def brain_circuit(config: BrainConfig = BrainConfig()) -> Circuit:
-    """The circuit of the rat's brain (populations grouped by area; see the module docstring)."""
+def brain_circuit(config: BrainConfig = BrainConfig()):
+    """The circuit of the rat's brain (populations grouped by area; see the module docstring),
+    as a :class:`~neurorat.circuits.CircuitDescription`."""
     c = Circuit("rat brain")
     fast = 0.01  # s: sensory and associative relays settle within one control step
 
@@ -165,7 +165,7 @@ def brain_circuit(config: BrainConfig = BrainConfig()) -> Circuit:
         area="ventral_basal_ganglia",
         coords={"channel": ORIENTING},
     )
-    return c
+    return c.build()
 
 
 class RatBrain:
@@ -184,18 +184,20 @@ class RatBrain:
         self.robot = Robot() if robot is None else robot
         self.circuit = brain_circuit(config)
         self.dt = config.control_dt / config.substeps
-        self._step = self.circuit.compile(self.dt)
+        self.compiled = compile_circuit(self.circuit, self.dt)
+        self._step = self.compiled.step
         self._modules = module_params
-        self._index = {name: i for i, name in enumerate(self.circuit.lesion_targets)}
+        self._index = self.compiled.index
         self._rest = _resting_levels(config)
 
     # ----------------------------------------------------------------- parameters and state
     def params(self, lesion=None, entries: int | None = None) -> BrainParams:
-        """Parameters with ``lesion`` applied (validated against the brain's names)."""
-        lesion = Lesion.parse(lesion).validate(self.circuit, self.config.control_dt)
+        """Parameters with ``lesion`` applied (resolved against the brain's circuit, windows in
+        seconds or control steps; a :class:`~neurorat.circuits.ResolvedLesion` is used as is)."""
+        lesion = self.resolve(lesion)
         m = self._modules
         return BrainParams(
-            circuit=self.circuit.params(lesion, dt=self.config.control_dt, entries=entries),
+            circuit=self.compiled.params(lesion, entries=entries),
             sensory=m.get("sensory", sensory.SensoryParams()),
             parahippocampus=m.get("parahippocampus", php.ParahippocampalParams()),
             hippocampus=m.get("hippocampus", hip.HippocampalParams(capacity=self.config.capacity)),
@@ -205,18 +207,20 @@ class RatBrain:
             rest_ventral=jnp.asarray(self._rest[1]),
         )
 
+    def resolve(self, lesion, **run):
+        """``lesion`` resolved against the brain's circuit, windows in steps counting control
+        steps (``run``: the ``steps`` and ``what`` of :func:`~neurorat.circuits.resolve_lesion`)."""
+        return resolve_lesion(lesion, self.circuit, self.config.control_dt, **run)
+
     def lesion_entries(self, lesions) -> int:
         """Gain-table entries needed to stack ``lesions`` (for vmapped studies)."""
-        return max(
-            self.circuit.lesion_table(Lesion.parse(x), self.config.control_dt)[0].shape[1]
-            for x in lesions
-        )
+        return max(self.resolve(x).entries for x in lesions)
 
     def initial_state(self, key) -> BrainState:
         """A naive brain: no place cells, no place values, path integration at the origin."""
         k_circuit, k_brain = jax.random.split(key)
         return BrainState(
-            circuit=self.circuit.initial_state(k_circuit),
+            circuit=self.compiled.initial_state(k_circuit),
             path_integration=sensory.start_path_integration(),
             hippocampus=hip.empty_map(hip.HippocampalParams(capacity=self.config.capacity)),
             amygdala=amy.naive_amygdala(self.config.capacity),

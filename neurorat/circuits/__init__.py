@@ -1,28 +1,54 @@
-"""Circuits: graphs of named populations and projections, and the brain areas built from them."""
+"""Circuits: graphs of named populations and projections, and the brain areas built from them.
 
-from neurorat.circuits.circuit import (
-    Circuit,
+* :class:`Circuit` builds, step by step, a :class:`CircuitDescription`: an immutable, hashable
+  value (inspect it, draw it, write it as JSON);
+* :func:`compile_circuit` compiles a description for a time step into a
+  :class:`CompiledCircuit` (its pure step, parameters and initial state), cached by the compiler;
+* :func:`resolve_lesion` resolves a lesion against a description, once, into the
+  :class:`ResolvedLesion` that the compiled step, the diagram and the studies read;
+* :mod:`neurorat.circuits.plasticity`: learning rules for plastic projections.
+"""
+
+from neurorat.circuits.builder import Circuit
+from neurorat.circuits.compiler import (
     CircuitParams,
     CircuitState,
-    InputSpec,
-    ParameterSpec,
-    PopulationSpec,
+    CompiledCircuit,
+    compile_circuit,
     lesion_gains,
 )
+from neurorat.circuits.description import CircuitDescription, as_description
 from neurorat.circuits.errors import CircuitError
-from neurorat.circuits.projection import PATTERNS, Projection
+from neurorat.circuits.plasticity import Hebbian, LearningRule, Recruitment, ThreeFactor
+from neurorat.circuits.projection import PATTERNS, TRANSFERS, Projection
+from neurorat.circuits.resolution import ResolvedLesion, resolve_lesion
+from neurorat.circuits.serialisation import register_type
+from neurorat.circuits.specs import Inclusion, InputSpec, ParameterSpec, PopulationSpec
 
 __all__ = [
     "PATTERNS",
+    "TRANSFERS",
     "Circuit",
+    "CircuitDescription",
     "CircuitError",
     "CircuitParams",
     "CircuitState",
+    "CompiledCircuit",
+    "Hebbian",
+    "Inclusion",
     "InputSpec",
+    "LearningRule",
     "ParameterSpec",
     "PopulationSpec",
     "Projection",
+    "Recruitment",
+    "ResolvedLesion",
+    "ThreeFactor",
+    "as_description",
+    "compile_circuit",
     "lesion_gains",
+    "register_type",
+    "resolve_lesion",
 ]
 
 from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia  # noqa: E402

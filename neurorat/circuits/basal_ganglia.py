@@ -17,7 +17,7 @@ Nengo's ``networks/actionselection.py``, Girard's CBG and a ReScience replicatio
 The circuit is built only from the public :class:`~neurorat.circuits.Circuit` API, so every
 weight is a named projection (``"stn->gpi"``), every nucleus can be lesioned by name, and the
 dopamine level is the circuit parameter ``dopamine`` (a lesion ``"dopamine=0.05"`` or
-``circuit.params(dopamine=0.05)`` changes it without recompiling).
+``compile_circuit(bg, dt).params(dopamine=0.05)`` changes it without recompiling).
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from neurorat._names import unknown_name_message
-from neurorat.circuits.circuit import Circuit
+from neurorat.circuits.builder import Circuit
+from neurorat.circuits.description import CircuitDescription
 from neurorat.populations import LeakyIntegrator, Ramp
 
 VARIANTS = ("gpr2001", "humphries2002", "gurney2004", "prescott2006")
@@ -143,7 +144,7 @@ def basal_ganglia(
     slope: float = 1.0,
     method: str = "zoh",
     name: str | None = None,
-) -> Circuit:
+) -> CircuitDescription:
     """Build the basal ganglia (and for ``prescott2006`` its thalamo-cortical loop).
 
     Parameters
@@ -162,7 +163,8 @@ def basal_ganglia(
 
     Returns
     -------
-    A :class:`~neurorat.circuits.Circuit` with input ``salience`` (dim ``channel``, coords
+    A :class:`~neurorat.circuits.CircuitDescription` (immutable; extend it with
+    ``Circuit.from_description``) with input ``salience`` (dim ``channel``, coords
     1..N), populations ``striatum_d1``, ``striatum_d2``, ``stn``, ``gpe``, ``gpi`` (area
     ``basal_ganglia``) plus ``cortex``, ``thalamus``, ``trn`` (area ``thalamocortical``) for
     ``prescott2006``, and the parameter ``dopamine``.
@@ -205,4 +207,4 @@ def basal_ganglia(
         modulation = _DOPAMINE_MODULATION.get(target) if source in ("salience", "cortex") else None
         name_arg = None if key == f"{source}->{target}" else key
         circuit.connect(source, target, w[key], pattern, name=name_arg, modulation=modulation)
-    return circuit
+    return circuit.build()

@@ -19,7 +19,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from neurorat.lesion import Lesion
+from neurorat.circuits.description import as_description, learning_target
+from neurorat.circuits.resolution import resolve_lesion
 
 LAYOUTS = ("areas", "spring")
 """Layouts :func:`plot_circuit` knows."""
@@ -75,29 +76,6 @@ _BOX_GAP = 0.7
 def node_radius(n: int) -> float:
     """Radius (data units) of a node with ``n`` units: grows with ``log2(n)``."""
     return min(0.42, 0.17 + 0.03 * math.log2(max(int(n), 1)))
-
-
-def lesion_gains(circuit, lesion=None) -> tuple[dict[str, float], dict[str, float], bool]:
-    """Resolve ``lesion`` against ``circuit``.
-
-    Returns ``(gains, parameters, windowed)``: ``gains`` maps each lesioned input, population
-    or projection to its gain (the product of its terms' gains), ``parameters`` the parameter
-    levels the lesion sets, and ``windowed`` whether any term acts only inside a time window
-    (the diagram then shows the lesion as if it were active).
-    """
-    gains: dict[str, float] = {}
-    parameters: dict[str, float] = {}
-    windowed = False
-    for term in Lesion.parse(lesion).terms:
-        kind, names = circuit.resolve_lesion_term(term)
-        if kind == "parameter":
-            parameters[names[0]] = float(term.value)
-            continue
-        windowed = windowed or term.has_window
-        gain = 0.0 if term.value is None else float(term.value)
-        for name in names:
-            gains[name] = gains.get(name, 1.0) * gain
-    return gains, parameters, windowed
 
 
 def circuit_layout(circuit, area_columns: Mapping[str, int] | None = None):
@@ -196,10 +174,13 @@ def plot_circuit(
     ----------
     circuit : the :class:`~neurorat.circuits.Circuit` to draw.
     ax : a matplotlib ``Axes`` to draw into; a new figure sized to the circuit when ``None``.
-    lesion : a lesion (string grammar of :mod:`neurorat.lesion` or a ``Lesion``): silenced
-        populations and inputs are grey and hatched, partly lesioned ones are marked with their
-        gain (e.g. ``x0.5``), cut projections and the projections of silenced sources are grey.
-        Parameter settings (``dopamine=0.05``) are written under the title.
+    lesion : a lesion (string grammar of :mod:`neurorat.lesion`, a ``Lesion`` or a resolved
+        one, see :func:`~neurorat.circuits.resolve_lesion`): silenced populations and inputs
+        are grey and hatched, partly lesioned ones are marked with their gain (e.g. ``x0.5``),
+        cut projections and the projections of silenced sources are grey. Windows are drawn as
+        if active. Parameter settings (``dopamine=0.05``) are written under the title. Plastic
+        projections are marked ``Δw`` at their middle (``Δw✕`` when their learning is stopped,
+        ``Δw×g`` when it is scaled).
     layout : ``"areas"`` (areas as boxes in data-flow order, the default) or ``"spring"``
         (networkx's force-directed layout with a fixed seed).
     area_columns : for ``"areas"``, the column of each area (0 is the first after the inputs);
@@ -220,8 +201,9 @@ def plot_circuit(
         from neurorat._names import unknown_name_message
 
         raise ValueError(unknown_name_message("layout", layout, LAYOUTS))
-    gains, parameters, windowed = lesion_gains(circuit, lesion)
-    lesion_obj = Lesion.parse(lesion)
+    circuit = as_description(circuit)
+    resolved = resolve_lesion(lesion, circuit)
+    gains, parameters, windowed = resolved.gains(), resolved.parameters, resolved.windowed
     if layout == "areas":
         positions, boxes = circuit_layout(circuit, area_columns)
     else:
@@ -307,8 +289,8 @@ def plot_circuit(
     for p in circuit.projections.values():
         pairs.setdefault((p.source, p.target), []).append(p.name)
     for p in circuit.projections.values():
-        w = circuit.weight(p.name)
-        sign = p.sign(w)
+        w = p.weight
+        sign = p.sign()
         signs_seen.add(sign)
         patterns_seen.add(p.pattern)
         gain = gains.get(p.name, 1.0)
@@ -322,6 +304,12 @@ def plot_circuit(
         _draw_projection(
             ax, p, positions, patches, sign, colour, lw, rad, alpha=0.55 if dead else 0.95
         )
+        if p.plastic:
+            learning = gains.get(learning_target(p.name), 1.0)
+            mark = "" if learning == 1.0 else "\u2715" if learning == 0.0 else f"\u00d7{learning:g}"
+            mx, my = _arc_midpoint(positions[p.source], positions[p.target], rad)
+            ax.text(mx, my - 0.22, "\u0394w" + mark, ha="center", va="top", fontsize=fontsize - 1,
+                    color="#555555", zorder=5)  # fmt: skip
         if gain < 1.0:
             mx, my = _arc_midpoint(positions[p.source], positions[p.target], rad)
             text = "\u2715" if gain == 0.0 else f"\u00d7{gain:g}"
@@ -342,9 +330,7 @@ def plot_circuit(
     ax.set_aspect("equal")
     ax.axis("off")
     if title is None:
-        title = (
-            circuit.name if lesion_obj.is_sham else f"{circuit.name} \u2014 lesion: {lesion_obj}"
-        )
+        title = circuit.name if resolved.is_sham else f"{circuit.name} \u2014 lesion: {resolved}"
         if windowed:
             title += " (windows shown as active)"
         if parameters:

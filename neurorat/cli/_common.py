@@ -18,16 +18,21 @@ from neurorat._seeds import MAX_SEED, SeedError, check_seed
 from neurorat.lesion import Lesion, LesionError, check_windows
 
 
-def parse_lesions(specs, circuit=None, *, dt=None, steps=None, what="the run") -> Lesion:
-    """Combine repeated ``--lesion`` options with '+' and validate them (a usage error, exit 2,
+def parse_lesions(specs, circuit=None, *, dt=None, steps=None, what="the run"):
+    """Combine repeated ``--lesion`` options with '+' and check them (a usage error, exit 2,
     naming the bad part and the nearest valid name, before any simulation). Given the run's
-    ``steps`` of ``dt`` seconds, a window that would never act in it is refused too."""
+    ``steps`` of ``dt`` seconds, a window that would never act in it is refused too. With a
+    ``circuit`` the lesion is resolved against it, once, and the
+    :class:`~neurorat.circuits.ResolvedLesion` returned (what the command passes on); without
+    one, the parsed :class:`~neurorat.Lesion`."""
     lesion = Lesion()
     try:
         for spec in specs:
             lesion = lesion + Lesion.parse(spec)
         if circuit is not None:
-            lesion.validate(circuit, dt)
+            from neurorat.circuits import resolve_lesion
+
+            return resolve_lesion(lesion, circuit, dt, steps=steps, what=what)
         if steps is not None:
             check_windows(lesion, steps * dt, dt, steps=steps, what=what)
     except LesionError as error:

@@ -271,7 +271,7 @@ def write_lems_simulation(
     ``t``); an input's sample at ``t`` is its value over the step from ``t`` (neurorat labels it by
     the step's end, ``t + dt``)."""
     from neurorat._names import unknown_name_message
-    from neurorat.circuits.circuit import check_dt
+    from neurorat.circuits.compiler import check_dt
 
     dt = check_dt(dt)
     if not isinstance(name, str) or not _ID.match(name):
@@ -396,9 +396,11 @@ class _Export:
 
 def _export(circuit, lesion) -> _Export:
     from neurorat import __version__
-    from neurorat.lesion import Lesion
+    from neurorat.circuits import as_description, resolve_lesion
 
-    parsed = Lesion.parse(lesion)
+    circuit = as_description(circuit)
+    resolved = resolve_lesion(lesion, circuit)  # checks every name (LesionError, nearest name)
+    parsed = resolved.lesion
     for term in parsed.terms:
         if term.has_window:
             whole_run = dataclasses.replace(term, start=None, stop=None, unit="s")
@@ -406,9 +408,16 @@ def _export(circuit, lesion) -> _Export:
                 f"lesion term {str(term)!r} has a time window: a NeuroML export is one static "
                 f"model, so it holds only lesions that last the whole run (e.g. {str(whole_run)!r})"
             )
-    table, _ = circuit.lesion_table(parsed)  # checks every name (LesionError, nearest name)
-    gains = dict(zip(circuit.lesion_targets, np.prod(table[..., 0], axis=-1), strict=True))
-    values = circuit.parameter_values(parsed)
+    for p in circuit.projection_specs:
+        if p.plastic or p.transfer != "linear":
+            what = "is plastic" if p.plastic else f"reads its source by {p.transfer}"
+            raise NeuroMLError(
+                f"projection {p.name!r} {what}: the NeuroML export writes fixed, linear "
+                "(continuous) projections only"
+            )
+    lesioned = resolved.gains()
+    gains = {name: np.float32(lesioned.get(name, 1.0)) for name in circuit.lesion_targets}
+    values = resolved.parameter_values()
     ids = _ids(circuit)
 
     units = []
@@ -467,7 +476,7 @@ def _population_component(name, nid, pop, gain) -> ET.Element:
         raise NeuroMLError(
             f"population {name!r} is a spiking {kind} population: the NeuroML export writes "
             "rate units joined by continuous (graded) projections, which cannot carry spikes; "
-            "swap in a LeakyIntegrator (circuit.set_population) to export the circuit"
+            "swap in a LeakyIntegrator (circuit.with_population) to export the circuit"
         )
     if kind != "LeakyIntegrator":
         raise NeuroMLError(

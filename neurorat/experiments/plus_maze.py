@@ -32,7 +32,6 @@ from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
 from neurorat.agent import BrainConfig, RatBrain
 from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
-from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr, provenance
 
 STAGES = ("pretraining", "training", "recall")
@@ -224,13 +223,13 @@ class PlusMazeExperiment:
         records |= self._final_records(final)
         return {k: v[:n] for k, v in records.items()}
 
-    def check_lesion(self, lesion) -> Lesion:
-        """``lesion`` parsed and checked against the brain's names and the protocol's length (a
-        window that would never act is refused, see :func:`neurorat.lesion.check_windows`);
+    def check_lesion(self, lesion):
+        """``lesion`` resolved against the brain's circuit and checked against the protocol's
+        length (a window that would never act is refused, see
+        :func:`neurorat.lesion.check_windows`): a :class:`~neurorat.circuits.ResolvedLesion`;
         raises :class:`~neurorat.LesionError`."""
-        dt, steps = float(self.env.control_dt), int(self.protocol.total)
-        lesion = Lesion.parse(lesion).validate(self.brain.circuit, dt)
-        return check_windows(lesion, steps * dt, dt, steps=steps, what="the plus-maze protocol")
+        steps = int(self.protocol.total)
+        return self.brain.resolve(lesion, steps=steps, what="the plus-maze protocol")
 
     def run(
         self,
@@ -355,7 +354,7 @@ class PlusMazeExperiment:
             coords["condition"] = [str(x) for x in lesions]
             coords["seed"] = seeds
         ds = xr.Dataset(data, coords=coords)
-        used = [circuit.parameter_values(x) for x in lesions]
+        used = [self.brain.resolve(x).parameter_values() for x in lesions]
         ds.attrs.update(
             dt=dt,
             physics=self.physics,

@@ -15,6 +15,7 @@ import numpy as np
 import xarray as xr
 
 from neurorat.circuits.basal_ganglia import basal_ganglia
+from neurorat.circuits.resolution import resolve_lesion
 from neurorat.circuits.selection import (
     NO_WINNER,
     clean_selection,
@@ -23,7 +24,6 @@ from neurorat.circuits.selection import (
     resting_level,
     selected,
 )
-from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr
 from neurorat.simulation import simulate
 
@@ -71,6 +71,7 @@ def standard_experiment(
     lesion=None,
     dt: float = 0.001,
     *,
+    conditions=None,
     phase_duration: float = PHASE_DURATION,
     circuit=None,
     **circuit_options,
@@ -84,10 +85,12 @@ def standard_experiment(
         ``thresholds=`` ...). ``dopamine`` is the circuit's default level: a lesion term
         ``dopamine=LEVEL`` takes precedence over it (``dopamine=0.3`` with the lesion
         ``"dopamine=0.05"`` runs, and records, 0.05).
-    lesion : a lesion (string or :class:`~neurorat.Lesion`); a list or dict runs one condition
-        per entry in a single vmapped run (leading ``condition`` dim). A window that does not
-        overlap the 5 phases is refused (:class:`~neurorat.LesionError`) before anything runs.
+    lesion : one lesion (string, :class:`~neurorat.Lesion` or a resolved one). A window that
+        does not overlap the 5 phases is refused (:class:`~neurorat.LesionError`) before
+        anything runs.
     dt : time step (s).
+    conditions : a batch of lesions instead (a list, or a dict label -> lesion), run as one
+        vmapped program with a leading ``condition`` dim, as in :func:`~neurorat.simulate`.
     phase_duration : seconds per phase (1 s in the reference schedule).
     circuit : a pre-built basal ganglia circuit to run instead of building one.
 
@@ -104,8 +107,10 @@ def standard_experiment(
         circuit = basal_ganglia(n_channels, dopamine, variant, **circuit_options)
     n_channels = circuit.inputs["salience"].size
     salience, phase = standard_schedule(n_channels, dt, phase_duration)
-    _check_lesions(circuit, lesion, salience.shape[0], dt, "the selection experiment")
-    ds = simulate(circuit, {"salience": salience}, dt, lesion=lesion)
+    lesion, conditions = _resolve(
+        circuit, lesion, conditions, salience.shape[0], dt, "the selection experiment"
+    )
+    ds = simulate(circuit, {"salience": salience}, dt, lesion=lesion, conditions=conditions)
     ds["salience"] = (("time", "channel"), salience)
     ds = ds.assign_coords(phase=("time", phase))
     ds.attrs.update(
@@ -194,7 +199,7 @@ def efficiency_sweep(
     needed by ``prescott2006``, whose loop settles slowly near its switching boundary (after
     2 s GPi still drifts by 1.6e-2 per 100 ms at c = (0.15, 0.25)); ``drift`` reports it.
 
-    ``dopamine`` and ``lesion`` are as in :func:`standard_experiment` (a ``dopamine=LEVEL``
+    ``dopamine`` and ``lesion`` (one lesion) are as in :func:`standard_experiment` (a ``dopamine=LEVEL``
     lesion term takes precedence; a window must overlap the ``rest_duration + duration`` of each
     run, counted from its start).
 
@@ -217,7 +222,7 @@ def efficiency_sweep(
     n_hold = int(round(duration / dt))
     if n_rest < 1 or n_hold < 1:
         raise ValueError("rest_duration and duration must each be at least one step dt")
-    _check_lesions(circuit, lesion, n_rest + n_hold, dt, "each run of the sweep")
+    lesion, _ = _resolve(circuit, lesion, None, n_rest + n_hold, dt, "each run of the sweep")
     c1, c2 = (a.ravel() for a in np.meshgrid(levels, levels, indexing="ij"))
     pairs = np.zeros((c1.size, n_channels), np.float32)
     pairs[:, 0], pairs[:, 1] = c1, c2
@@ -250,7 +255,7 @@ def efficiency_sweep(
     out.attrs.update({k: v for k, v in ds.attrs.items() if k != "structure"})
     out.attrs.update(
         variant=_variant_of(circuit, variant),
-        lesion=str(Lesion.parse(lesion)),
+        lesion=str(lesion),
         step=float(step),
         hold_duration=float(duration),
         rest_duration=float(rest_duration),
@@ -259,17 +264,20 @@ def efficiency_sweep(
     return out
 
 
-def _check_lesions(circuit, lesion, steps: int, dt: float, what: str) -> None:
-    """Validate each lesion's names and refuse windows outside the run, before simulating."""
-    if isinstance(lesion, dict):
-        lesions = list(lesion.values())
-    elif isinstance(lesion, list | tuple):
-        lesions = list(lesion)
-    else:
-        lesions = [lesion]
-    for each in lesions:
-        each = Lesion.parse(each).validate(circuit, dt)
-        check_windows(each, steps * dt, dt, steps=steps, what=what)
+def _resolve(circuit, lesion, conditions, steps: int, dt: float, what: str):
+    """Resolve the lesion, or each condition, once against ``circuit``, refusing windows outside
+    the run before simulating."""
+
+    def one(x):
+        return resolve_lesion(x, circuit, dt, steps=steps, what=what)
+
+    if conditions is None:
+        return one(lesion), None
+    if isinstance(conditions, dict):
+        return lesion, {k: one(v) for k, v in conditions.items()}
+    if isinstance(conditions, list | tuple):
+        return lesion, [one(v) for v in conditions]
+    return lesion, conditions  # simulate() says what conditions= must be
 
 
 def _phase_ends(ds) -> list[int]:

@@ -24,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from neurorat._names import nearest, unknown_name_message
-from neurorat.lesion import Lesion, check_windows
+from neurorat.lesion import Lesion
 
 PHYSICS = ("kinematic", "brax")
 RECORDING_PREFIX = "rec_"
@@ -127,9 +127,19 @@ class StudyProtocol:
 
     def validate_lesion(self, lesion: Lesion) -> None:
         """Check ``lesion`` against the circuit and the run length; :class:`LesionError`."""
-        lesion.validate(self.circuit, self.dt)
-        check_windows(lesion, self.duration, self.dt, steps=self.steps_per_run,
-                      what=f"the {self.name} protocol")  # fmt: skip
+        self.resolve(lesion)
+
+    def resolve(self, lesion):
+        """``lesion`` resolved against the circuit and checked against the run length, once per
+        lesion for the protocol's life (a :class:`~neurorat.circuits.ResolvedLesion`)."""
+        from neurorat.circuits import resolve_lesion
+
+        cache = self.__dict__.setdefault("_resolved", {})
+        if lesion not in cache:
+            cache[lesion] = resolve_lesion(lesion, self.circuit, self.dt,
+                                           steps=self.steps_per_run,
+                                           what=f"the {self.name} protocol")  # fmt: skip
+        return cache[lesion]
 
 
 # ---------------------------------------------------------------------------------- plus maze
@@ -263,13 +273,15 @@ class PlusMazeStudy(StudyProtocol):
 
     def prepare(self, lesions) -> None:
         """Size the lesion gain table for every lesion of the study (one compile)."""
-        self._entries = self.experiment.brain.lesion_entries(list(lesions) or [Lesion()])
+        resolved = [self.resolve(x) for x in lesions] or [self.resolve(Lesion())]
+        self._entries = self.experiment.brain.lesion_entries(resolved)
 
     def run_batch(self, pairs, *, record: bool, progress: bool = False) -> list[dict]:
         """One vmapped closed-loop batch; metrics from each run's own Dataset."""
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
 
         exp = self.experiment
+        pairs = [(self.resolve(lesion), seed) for lesion, seed in pairs]
         records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
         results = []
         for i, (lesion, seed) in enumerate(pairs):
@@ -355,10 +367,11 @@ class SelectionStudy(StudyProtocol):
         from neurorat.experiments.selection import phase_table, standard_experiment
 
         o = self.options
-        lesions = {f"run{i}": lesion for i, (lesion, _) in enumerate(pairs)}  # repeats allowed
+        # one condition per pair, labelled apart so that repeated lesions are allowed
+        lesions = {f"run{i}": self.resolve(lesion) for i, (lesion, _) in enumerate(pairs)}
         ds = standard_experiment(
-            o["variant"], o["n_channels"], o["dopamine"], lesions,
-            o["dt"], phase_duration=o["phase_duration"], circuit=self.circuit,
+            o["variant"], o["n_channels"], o["dopamine"], dt=o["dt"], conditions=lesions,
+            phase_duration=o["phase_duration"], circuit=self.circuit,
         )  # fmt: skip
         table = phase_table(ds)
         results = []

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.optimize
 
-from neurorat.circuits import basal_ganglia
+from neurorat.circuits import basal_ganglia, compile_circuit
 from neurorat.circuits.basal_ganglia import THRESHOLDS, VARIANTS
 from neurorat.experiments.selection import standard_experiment
 from neurorat.simulation import simulate
@@ -138,23 +138,23 @@ def test_trajectory_matches_plain_numpy_integration(circuit):
 
 
 def test_dopamine_is_a_parameter_without_recompiling(circuit):
-    step = circuit.compile(0.001)
-    jitted = jax.jit(step)
+    compiled = compile_circuit(circuit, 0.001)
+    jitted = jax.jit(compiled.step)
     c = np.array([0.5, 0.3, 0, 0, 0, 0], np.float32)
 
     def settle(params):
-        state = circuit.initial_state()
+        state = compiled.initial_state()
         for _ in range(1500):
             state, out = jitted(params, state, {"salience": c})
         return np.asarray(out["gpi"])
 
-    high = settle(circuit.params())
-    low = settle(circuit.params(lesion="dopamine=0.05"))
+    high = settle(compiled.params())
+    low = settle(compiled.params(lesion="dopamine=0.05"))
     assert jitted._cache_size() == 1
     np.testing.assert_allclose(high, fixed_point_gpi(c.astype(float), lam=0.2), atol=1e-4)
     np.testing.assert_allclose(low, fixed_point_gpi(c.astype(float), lam=0.05), atol=1e-4)
     assert low[0] > high[0]  # less dopamine, less dis-inhibition of the winner
-    np.testing.assert_allclose(settle(circuit.params(dopamine=0.05)), low, atol=1e-7)
+    np.testing.assert_allclose(settle(compiled.params(dopamine=0.05)), low, atol=1e-7)
 
 
 def test_humphries_variant_matches_its_equations():

@@ -7,7 +7,7 @@ import scipy.integrate
 import scipy.linalg
 
 import neurorat as nr
-from neurorat.circuits import Circuit, CircuitError
+from neurorat.circuits import Circuit, CircuitError, compile_circuit
 from neurorat.populations import LIF, LeakyIntegrator, Ramp
 
 
@@ -60,9 +60,10 @@ def test_patterns():
     c.connect("x", "one", 2.0, "one_to_one")
     c.connect("x", "diffuse", 1.0, "all_to_all")
     c.connect("x", "lateral", 1.0, "all_but_self")
-    step = c.compile(0.01)
-    params = c.params()
-    state = c.initial_state()
+    compiled = compile_circuit(c, 0.01)
+    step = compiled.step
+    params = compiled.params()
+    state = compiled.initial_state()
     # One step of tau: a = u (1 - e^-1) for each population's input u.
     _, out = jax.jit(step)(params, state, {"x": np.array([1.0, 2.0, 3.0], np.float32)})
     k = 1 - np.exp(-1)

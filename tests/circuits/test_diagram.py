@@ -20,10 +20,10 @@ from neurorat.circuits.basal_ganglia import basal_ganglia  # noqa: E402
 from neurorat.circuits.diagram import (  # noqa: E402
     COLOURS,
     circuit_layout,
-    lesion_gains,
     node_radius,
     plot_circuit,
 )
+from neurorat.circuits.resolution import resolve_lesion  # noqa: E402
 from neurorat.cli import main  # noqa: E402
 from neurorat.lesion import LesionError  # noqa: E402
 
@@ -90,7 +90,8 @@ def test_lesioned_parts_are_greyed(rat):
 
 def test_lesion_resolution_matches_the_circuit():
     bg = basal_ganglia(6)
-    gains, parameters, windowed = lesion_gains(bg, "stn=0.5+gpe->stn+dopamine=0.05+gpi@1:2")
+    resolved = resolve_lesion("stn=0.5+gpe->stn+dopamine=0.05+gpi@1:2", bg)
+    gains, parameters, windowed = resolved.gains(), resolved.parameters, resolved.windowed
     assert gains == {"stn": 0.5, "gpe->stn": 0.0, "gpi": 0.0}
     assert parameters == {"dopamine": 0.05}
     assert windowed

@@ -31,7 +31,7 @@ LESIONS = {"intact": "sham", "stn": "stn", "d1": "striatum_d1", "low_da": "dopam
 @pytest.fixture(scope="module")
 def ds():
     """The standard experiment of gpr2001 under four conditions, in one vmapped run."""
-    return standard_experiment("gpr2001", lesion=LESIONS)
+    return standard_experiment("gpr2001", conditions=LESIONS)
 
 
 @pytest.fixture(scope="module")

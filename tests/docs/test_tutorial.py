@@ -10,6 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 TUTORIAL = Path(__file__).resolve().parents[2] / "docs" / "tutorial.md"
@@ -84,3 +85,28 @@ def test_the_figures_are_written(namespace):
     for name in ("gpi_ahead.png", "mini_circuit.png"):
         assert (namespace["_cwd"] / name).stat().st_size > 10_000
     assert {"place_cells", "amygdala", "ventral.gpi"} <= set(namespace["brain"].populations)
+
+
+def test_one_lesion_adds_no_dim(namespace):
+    one = namespace["one"]
+    assert one.gpi.dims == ("time", "channel")
+    np.testing.assert_array_equal(
+        one.gpi.values, namespace["study"].gpi.sel(condition="stn").values
+    )
+
+
+def test_the_description_round_trips_and_compiles(namespace):
+    assert namespace["same"] == namespace["d"]
+    assert float(namespace["out"]["gpi"][1]) == pytest.approx(0.0, abs=1e-6)  # stn silenced
+
+
+def test_the_association_is_learnt_and_held_in_the_window(namespace):
+    w = namespace["learnt"]["weights:cue->choice"]
+    final = w.isel(time=-1).sel(condition="sham")
+    assert float(final.sel(option="go", channel="ahead")) > 0.1
+    others = final.where((final.option != "go") | (final.channel != "ahead"), 0.0)
+    assert float(abs(others).max()) == 0.0
+    off = w.sel(condition="learning(cue->choice)@0.5:1.5", option="go", channel="ahead")
+    inside = off.sel(time=slice(0.501, 1.499)).values
+    assert np.all(inside == inside[0]) and inside[0] > 0
+    assert float(off.isel(time=-1)) > inside[0]

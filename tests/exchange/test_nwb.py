@@ -41,7 +41,7 @@ def simulated():
     salience = np.zeros((300, 3), np.float32)
     salience[100:, 0], salience[200:, 1] = 0.4, 0.6
     return nr.simulate(nr.circuits.basal_ganglia(3), {"salience": salience}, 0.001,
-                       lesion=["sham", "stn"], seed=[1, 2],
+                       conditions=["sham", "stn"], seed=[1, 2],
                        record=["salience", "stn", "gpe", "gpi"])  # fmt: skip
 
 

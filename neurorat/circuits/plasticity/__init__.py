@@ -1,0 +1,14 @@
+"""Learning rules for plastic projections (see :mod:`~neurorat.circuits.plasticity.rule` for the
+interface; one file per rule).
+
+* :class:`Hebbian`: ``dW/dt = eta post pre^T - decay W``;
+* :class:`ThreeFactor`: reward-modulated, with an eligibility trace;
+* :class:`Recruitment`: store a novel presynaptic pattern in the first free row.
+"""
+
+from neurorat.circuits.plasticity.hebbian import Hebbian
+from neurorat.circuits.plasticity.recruitment import Recruitment
+from neurorat.circuits.plasticity.rule import RULES, LearningRule
+from neurorat.circuits.plasticity.three_factor import ThreeFactor
+
+__all__ = ["RULES", "Hebbian", "LearningRule", "Recruitment", "ThreeFactor"]
