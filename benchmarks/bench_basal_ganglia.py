@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurorat.circuits import basal_ganglia
+from neurorat.circuits import basal_ganglia, compile_circuit
 from neurorat.experiments.selection import standard_experiment, standard_schedule
 
 DT = 0.001
@@ -60,7 +60,8 @@ def best_of(fn, repeats):
 
 def neurorat_runner(circuit, salience, batch=None):
     """A jitted scan of the compiled step (vmapped over dopamine levels when ``batch``)."""
-    step = circuit.compile(DT)
+    compiled = compile_circuit(circuit, DT)
+    step = compiled.step
     xs = {"salience": jnp.asarray(salience)}
 
     def run(params):
@@ -68,9 +69,9 @@ def neurorat_runner(circuit, salience, batch=None):
             state, out = step(params, state, x)
             return state, out["gpi"]
 
-        return jax.lax.scan(body, circuit.initial_state(), xs)[1]
+        return jax.lax.scan(body, compiled.initial_state(), xs)[1]
 
-    base = circuit.params()
+    base = compiled.params()
     if batch is None:
         return jax.jit(run), base
     levels = jnp.linspace(0.0, 1.0, batch)

@@ -32,7 +32,7 @@ def sweep(levels, kind: str, phase_duration: float, dt: float = 0.001):
     bg = basal_ganglia(6)
     salience, phase = standard_schedule(6, dt=dt, phase_duration=phase_duration)
     conditions = {f"{kind}={v:g}": f"{kind}={v:g}" for v in levels}
-    ds = nr.simulate(bg, {"salience": salience}, dt=dt, lesion=conditions, record=["gpi"])
+    ds = nr.simulate(bg, {"salience": salience}, dt=dt, conditions=conditions, record=["gpi"])
     ds = ds.assign_coords(phase=("time", phase))
     rest = resting_level(ds.gpi)
     end_of_phase3 = ds.gpi.isel(time=np.nonzero(phase == 3)[0][-1])

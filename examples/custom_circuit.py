@@ -3,7 +3,7 @@
 A three-channel "mini basal ganglia": salience drives a striatum with lateral inhibition and a
 subthalamic nucleus; the striatum inhibits the GPi focally, the STN excites it diffusely. The
 most salient channel is selected by dis-inhibition of its GPi unit. Four lesion conditions run
-as one vmapped program.
+as one vmapped program (``conditions=``); the circuit's description is written as JSON.
 
     python examples/custom_circuit.py --out out/custom_circuit          # 2 s runs
     python examples/custom_circuit.py --small --out /tmp/custom         # 0.2 s (tests)
@@ -25,7 +25,8 @@ from neurorat.populations import LeakyIntegrator, Ramp  # noqa: E402
 
 
 def build() -> nr.Circuit:
-    """The three-channel circuit of the tutorial."""
+    """The three-channel circuit of the tutorial (a builder; ``build().to_json()`` is its exact
+    text form)."""
     c = nr.Circuit("mini basal ganglia")
     c.add_input("salience", 3, dim="channel", coords=["left", "ahead", "right"])
     for name, threshold, area in [
@@ -56,7 +57,9 @@ def main(argv=None) -> dict:
     c = build()
     c.describe()
     lesions = ["sham", "stn", "striatum=0.5", "striatum->striatum"]
-    ds = nr.simulate(c, {"salience": [0.3, 0.6, 0.2]}, dt=0.001, duration=duration, lesion=lesions)
+    ds = nr.simulate(
+        c, {"salience": [0.3, 0.6, 0.2]}, dt=0.001, duration=duration, conditions=lesions
+    )
     nr.save(ds, args.out / "custom_circuit.nc")
 
     fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
@@ -65,6 +68,7 @@ def main(argv=None) -> dict:
     fig.savefig(args.out / "gpi.png", dpi=120)
     fig, _ = c.plot(lesion="stn")
     fig.savefig(args.out / "circuit.png", dpi=120)
+    (args.out / "circuit.json").write_text(c.build().to_json(indent=1))  # exact, re-loadable
     plt.close("all")
 
     final = {
@@ -72,7 +76,7 @@ def main(argv=None) -> dict:
     }
     for condition, value in final.items():
         print(f"{condition:<20} GPi(ahead) = {value:.3f}")
-    print(f"wrote custom_circuit.nc, gpi.png and circuit.png in {args.out}")
+    print(f"wrote custom_circuit.nc, gpi.png, circuit.png and circuit.json in {args.out}")
     return final
 
 
