@@ -258,7 +258,8 @@ def _make_step(d: CircuitDescription, dt: float, index: Mapping[str, int]):
             learnt, traces[p.name] = params.rules[p.name].update(
                 w, values[p.source], outputs[p.target], modulator, dt, state.traces[p.name]
             )
-            weights[p.name] = w + gains[index[learning_target(p.name)]] * (learnt - w)
+            g = gains[index[learning_target(p.name)]]  # intact (1): the rule's weights exactly
+            weights[p.name] = jnp.where(g == 1.0, learnt, w + g * (learnt - w))
             outputs[WEIGHTS_PREFIX + p.name] = weights[p.name]
         return CircuitState(new_states, state.step + 1, key, weights, traces), outputs
 

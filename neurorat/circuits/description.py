@@ -103,15 +103,6 @@ class CircuitDescription:
             raise CircuitError(unknown_name_message("projection", name, self.projections))
         return p.weight
 
-    def size(self, name: str) -> int:
-        """Units of the input or population ``name``."""
-        spec = self.inputs.get(name) or self.populations.get(name)
-        if spec is None:
-            raise CircuitError(
-                unknown_name_message("input or population", name, self.sources_and_targets)
-            )
-        return spec.size if isinstance(spec, InputSpec) else spec.n
-
     @property
     def sources_and_targets(self) -> tuple[str, ...]:
         """Inputs and populations, in circuit order."""
