@@ -6,8 +6,9 @@ and an exception raised inside a garbage-collector callback (XLA registers one) 
 :func:`handling`, the first SIGINT or SIGTERM is also *remembered*; long loops (the chunks of a
 simulation, the batches of a study) call :func:`check` between pieces of work, which raises
 :class:`Interrupted` when a signal arrived, even one whose exception was swallowed. A signal
-that arrives inside a garbage-collector callback is not raised there but delivered again as
-soon as the callback returns, so it is neither lost nor printed as ignored. What is finished
+that arrives inside a garbage-collector callback or an import is not raised there but delivered
+again as soon as the main thread has left it, so it is neither lost nor printed as ignored, and
+no C extension is left half-initialised. What is finished
 stays on disk; the command line exits 130 (SIGINT) or 143 (SIGTERM).
 """
 
@@ -41,28 +42,32 @@ def _handler(signum, frame):
     global _pending
     if _pending is None:
         _pending = signum
-    if _in_gc_callback(frame):
+    if _unsafe_to_raise(frame):
         # Raised in a garbage-collector callback (XLA has one), the exception would be printed
-        # as "Exception ignored" and lost: raise it again once the callback has returned.
+        # as "Exception ignored" and lost; raised inside an import, it can break a C extension
+        # half-way through its initialisation (seen with matplotlib: a crash at exit). Raise it
+        # again once the main thread has left both.
         _thread.start_new_thread(_redeliver, (signum,))
         return
     raise Interrupted(signum)
 
 
-def _in_gc_callback(frame) -> bool:
+def _unsafe_to_raise(frame) -> bool:
+    """Whether ``frame`` (or a caller) is a garbage-collector callback or an import."""
     codes = {getattr(callback, "__code__", None) for callback in gc.callbacks}
     while frame is not None:
-        if frame.f_code in codes:
+        if frame.f_code in codes or frame.f_code.co_filename.startswith("<frozen importlib"):
             return True
         frame = frame.f_back
     return False
 
 
 def _redeliver(signum) -> None:
-    """From another thread: signal the main thread again when it has left the gc callback."""
+    """From another thread: signal the main thread again when it has left the gc callback or
+    the import (and never while the interpreter shuts down)."""
     main = threading.main_thread().ident
-    while _pending is not None:
-        if not _in_gc_callback(sys._current_frames().get(main)):
+    while _pending is not None and not sys.is_finalizing():
+        if not _unsafe_to_raise(sys._current_frames().get(main)):
             _thread.interrupt_main(signum)
             return
         time.sleep(0.001)

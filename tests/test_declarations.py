@@ -111,7 +111,7 @@ def test_the_selection_recording_holds_what_is_declared():
     schema = selection_schema(basal_ganglia(), steps=50)
     assert schema.problems(ds) == []
     assert ds["salience"].attrs["units"] == "1"
-    batch = standard_experiment(lesion=["sham", "stn"], phase_duration=0.01)
+    batch = standard_experiment(conditions=["sham", "stn"], phase_duration=0.01)
     assert schema.problems(batch, lead=("condition",)) == []  # salience is shared by the batch
     assert schema.problems(ds.rename({"gpi": "gp_i"}))  # and a renamed nucleus is caught
 
