@@ -228,9 +228,13 @@ def test_the_plus_maze_refuses_repeated_seeds_and_conditions(maze, no_maze_run):
 
 
 def test_the_plus_maze_brain_reports_the_parameters_a_lesion_sets(maze):
+    # each basal ganglia has its own dopamine level; 'dopamine' sets both (as 'stn' lesions both)
     circuit = maze.brain.circuit
-    assert circuit.parameter_values() == {"dopamine": 0.2}
-    assert circuit.parameter_values("stn+dopamine=0.05") == {"dopamine": 0.05}
+    assert circuit.parameter_values() == {"dorsal.dopamine": 0.2, "ventral.dopamine": 0.2}
+    both = {"dorsal.dopamine": 0.05, "ventral.dopamine": 0.05}
+    assert circuit.parameter_values("stn+dopamine=0.05") == both
+    one = {"dorsal.dopamine": 0.2, "ventral.dopamine": 0.05}
+    assert circuit.parameter_values("stn+ventral.dopamine=0.05") == one
 
 
 # ------------------------------------------------------------------ item 3: provenance

@@ -15,18 +15,30 @@ import jax
 import jax.numpy as jnp
 
 from neurorat._pytree import pytree_dataclass
+from neurorat.parameters import field, parameter_set
 
 
-@pytree_dataclass
+@parameter_set
 class AmygdalaParams:
     """``lit_value``: pre-conditioned value of a lit goal light; ``centre_value``: of the lit
     centre lamp; ``place_gain``: value added by a place associated with the largest reward;
     ``reward_max``: reward magnitude that gives full association (the paper's largest, 7)."""
 
-    lit_value: float = 0.05
-    centre_value: float = 0.05
-    place_gain: float = 0.8
-    reward_max: float = 7.0
+    lit_value: float = field(
+        0.05, low=0.0, doc="pre-conditioned value of a lit goal light",
+        source="Koene et al. sec. 4 (lit lights carry a pre-conditioned value); level our choice",
+    )  # fmt: skip
+    centre_value: float = field(
+        0.05, low=0.0, doc="pre-conditioned value of the lit centre lamp", source="our choice"
+    )
+    place_gain: float = field(
+        0.8, low=0.0, doc="value added by a place associated with the largest reward",
+        source="our choice",
+    )  # fmt: skip
+    reward_max: float = field(
+        7.0, positive=True, doc="reward that gives full place-value association",
+        source="the paper's largest reward, 7 (Koene et al. sec. 4)",
+    )  # fmt: skip
 
 
 @pytree_dataclass

@@ -24,15 +24,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neurorat._names import unknown_name_message
 from neurorat._pytree import pytree_dataclass
 from neurorat.agent import amygdala as amy
 from neurorat.agent import hippocampus as hip
 from neurorat.agent import motor, sensory
 from neurorat.agent import parahippocampus as php
-from neurorat.circuits import Circuit, lesion_gains
-from neurorat.circuits.basal_ganglia import basal_ganglia
+from neurorat.circuits import Circuit, CircuitParams, CircuitState, lesion_gains
+from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia
 from neurorat.circuits.selection import CLOSELY_FOUGHT_FRACTION, DISINHIBITION_FRACTION
-from neurorat.lesion import Lesion
+from neurorat.parameters import ParameterError, ParameterSpace, ParameterSpec, field, parameter_set
+from neurorat.parameters import specs as declarations
+from neurorat.parameters import values as declared_values
 from neurorat.populations import LeakyIntegrator, Ramp
 
 FIXED_ACTIONS = motor.FIXED_ACTIONS
@@ -43,9 +46,10 @@ WHISKERS = ("left", "right", "front")
 @pytree_dataclass
 class BrainParams:
     """Every array the brain step reads: the circuit's parameters (weights, lesion gains,
-    dopamine) and each module's parameters."""
+    dopamine), each module's parameters, and the resting GPi output of the dorsal (4) and
+    ventral (9) basal ganglia (the selection threshold is a fraction of it)."""
 
-    circuit: object
+    circuit: CircuitParams
     sensory: sensory.SensoryParams
     parahippocampus: php.ParahippocampalParams
     hippocampus: hip.HippocampalParams
@@ -59,7 +63,7 @@ class BrainParams:
 class BrainState:
     """The brain between control steps."""
 
-    circuit: object
+    circuit: CircuitState
     path_integration: sensory.PathIntegration
     hippocampus: hip.HippocampalState
     amygdala: amy.AmygdalaState
@@ -68,28 +72,127 @@ class BrainState:
     key: jax.Array
 
 
-@dataclasses.dataclass(frozen=True)
+_OVERRIDE = (
+    "our choice: the override saturates at a dorsal salience of 0.2, about where the 4-channel "
+    "dorsal basal ganglia begin to select (c ~ 0.22)"
+)
+
+
+@parameter_set(pytree=False)
 class BrainConfig:
-    """Structural choices of the brain (changing them rebuilds the circuit).
+    """Structural choices of the brain (changing them rebuilds the circuit; all are static).
 
     control_dt: seconds per control step (the environment's); substeps: circuit steps per
     control step (the basal ganglia integrate at control_dt / substeps); capacity: place-cell
     slots; override_gain / override_threshold: slope and threshold of the high-gain copy of the
     dorsal input into the ventral basal ganglia's override channel;
-    variant / dopamine: the basal ganglia model (both are GPR 2001 in the paper).
+    variant / dopamine: the basal ganglia model (both are GPR 2001 in the paper); ``dopamine``
+    is the default level of both basal ganglia and the level their resting output (the
+    selection threshold) is computed at -- the circuit parameters ``dorsal.dopamine`` /
+    ``ventral.dopamine`` (``dopamine`` for both) change the level without rebuilding.
     """
 
-    control_dt: float = 0.05
-    substeps: int = 5
-    capacity: int = 128
-    override_gain: float = 10.0
-    override_threshold: float = 0.1
-    variant: str = "gpr2001"
-    dopamine: float = 0.2
+    control_dt: float = field(
+        0.05, positive=True, static=True, units="s", doc="seconds per control step",
+        source="our choice: the paper leaves the step open; 50 ms lets the robot complete its "
+        "visits within each stage's step budget",
+    )  # fmt: skip
+    substeps: int = field(
+        5, low=1, static=True,
+        doc="circuit steps per control step (the circuit integrates at control_dt / substeps)",
+        source="our choice: 10 ms steps, a quarter of the basal ganglia's 40 ms time constant",
+    )  # fmt: skip
+    capacity: int = field(
+        128, low=1, static=True, units="cells", doc="place-cell slots (the map's array size)",
+        source="our choice: room for the paper's map (fig. 4)",
+    )  # fmt: skip
+    override_gain: float = field(
+        10.0, low=0.0, static=True,
+        doc="slope of the high-gain copy of the dorsal input on the ventral override channel",
+        source=_OVERRIDE,
+    )  # fmt: skip
+    override_threshold: float = field(
+        0.1, low=0.0, static=True, doc="threshold of that copy", source=_OVERRIDE
+    )
+    variant: str = field(
+        "gpr2001", choices=VARIANTS, static=True, doc="the basal ganglia model of both loops",
+        source="Gurney, Prescott & Redgrave 2001 in the paper",
+    )  # fmt: skip
+    dopamine: float = field(
+        0.2, low=0.0, high=1.0, static=True,
+        doc="default dopamine level of both basal ganglia, and the level their resting output "
+        "(the selection threshold) is computed at",
+        source="Gurney, Prescott & Redgrave 2001, part II",
+    )  # fmt: skip
 
 
-def brain_circuit(config: BrainConfig = BrainConfig()) -> Circuit:
-    """The circuit of the rat's brain (populations grouped by area; see the module docstring)."""
+MODULES = {
+    "sensory": sensory.SensoryParams,
+    "parahippocampus": php.ParahippocampalParams,
+    "hippocampus": hip.HippocampalParams,
+    "amygdala": amy.AmygdalaParams,
+    "motor": motor.MotorParams,
+}
+"""The brain's modules and their parameter classes: ``RatBrain(motor=MotorParams(...))``, and
+the first part of their parameters' paths (``motor.fap_duration``)."""
+
+ALIASES = {"hippocampus.capacity": ("brain.capacity",)}
+"""Parameter paths that stand for others: the place-cell layer's size is the brain's."""
+
+
+def brain_parameters(config: BrainConfig | None = None, circuit: Circuit | None = None):
+    """Every parameter of the rat's brain under its dotted path, as a
+    :class:`~neurorat.parameters.ParameterSpace`: ``brain.<field>`` (:class:`BrainConfig`, all
+    static), ``<module>.<field>`` for each of :data:`MODULES` (``motor.fap_duration``), and the
+    circuit parameters ``dorsal.dopamine`` and ``ventral.dopamine`` (``dopamine`` sets both).
+    Defaults are those of ``config`` (and of ``circuit``, default ``brain_circuit(config)``)."""
+    config = BrainConfig() if config is None else config
+    circuit = brain_circuit(config) if circuit is None else circuit
+    declared = {
+        f"brain.{name}": dataclasses.replace(spec, default=getattr(config, name))
+        for name, spec in declarations(BrainConfig).items()
+    }
+    for module, cls in MODULES.items():
+        for name, spec in declarations(cls).items():
+            if f"{module}.{name}" not in ALIASES:
+                declared[f"{module}.{name}"] = spec
+    aliases = dict(ALIASES)
+    for name, p in circuit.parameters.items():
+        declared[name] = ParameterSpec(
+            name, "float", p.default, low=p.low, high=p.high, doc=p.doc,
+            source="circuit parameter; default brain.dopamine (Gurney et al. 2001)",
+        )  # fmt: skip
+        short = name.rsplit(".", 1)[-1]
+        if short != name and short not in circuit.parameters:
+            aliases[short] = circuit.parameter_names(short)
+    return ParameterSpace(declared, aliases, namespaces=("brain", *MODULES))
+
+
+def configured(config: BrainConfig, settings) -> BrainConfig:
+    """``config`` with the ``brain.*`` entries of checked ``settings`` applied."""
+    changes = {p.split(".", 1)[1]: v for p, v in settings.items() if p.startswith("brain.")}
+    return dataclasses.replace(config, **changes) if changes else config
+
+
+def check_condition(lesion, config: BrainConfig | None = None, *, circuit=None, space=None):
+    """A condition (the lesion grammar, with parameter settings ``path=value``) checked against
+    the brain before anything is built: ``(lesion, settings)``, the lesion terms validated
+    against the circuit and the settings checked. A static parameter (``brain.*``,
+    ``hippocampus.capacity``) cannot be set per run: it changes array shapes or the circuit, so
+    it is refused here (give it to ``RatBrain(parameters=...)`` or ``neurorat run --set``).
+    Raises :class:`~neurorat.lesion.LesionError`."""
+    config = BrainConfig() if config is None else config
+    circuit = brain_circuit(config) if circuit is None else circuit
+    space = brain_parameters(config, circuit) if space is None else space
+    lesion, settings = space.split(lesion, per_run=True)
+    lesion.validate(circuit, config.control_dt)
+    return lesion, settings
+
+
+def brain_circuit(config: BrainConfig | None = None) -> Circuit:
+    """The circuit of the rat's brain (populations grouped by area; see the module docstring);
+    ``config`` default ``BrainConfig()``."""
+    config = BrainConfig() if config is None else config
     c = Circuit("rat brain")
     fast = 0.01  # s: sensory and associative relays settle within one control step
 
@@ -157,6 +260,7 @@ def brain_circuit(config: BrainConfig = BrainConfig()) -> Circuit:
         sources={"salience": "dorsal_salience"},
         area="dorsal_basal_ganglia",
         coords={"channel": FIXED_ACTIONS},
+        share_parameters=False,
     )
     c.include(
         ventral,
@@ -164,6 +268,7 @@ def brain_circuit(config: BrainConfig = BrainConfig()) -> Circuit:
         sources={"salience": "ventral_salience"},
         area="ventral_basal_ganglia",
         coords={"channel": ORIENTING},
+        share_parameters=False,
     )
     return c
 
@@ -172,43 +277,128 @@ class RatBrain:
     """The navigation system; ``step(params, state, observation) -> (state, wheels, record)``.
 
     ``params(lesion=...)`` gives the parameter pytree (a lesion in the string grammar of
-    :mod:`neurorat.lesion`, windows in seconds or control ``steps``); ``initial_state(key)``
-    the naive brain. Both are pytrees, so a batch of lesions and seeds vmaps through one
+    :mod:`neurorat.lesion`, windows in seconds or control ``steps``, which may also set
+    parameters: ``"amygdala+motor.fap_duration=0.5"``); ``initial_state(key)`` the naive brain.
+    Both are pytrees, so a batch of lesions, parameter values and seeds vmaps through one
     compiled closed loop.
+
+    ``parameters`` maps dotted paths to values (``{"motor.fap_duration": 0.5}``; every path is
+    listed by :func:`brain_parameters` and in ``docs/brain.md``): the brain's own values, which
+    a lesion's settings override run by run. ``brain.*`` paths change the structure
+    (:class:`BrainConfig`). Module parameter objects may be given whole
+    (``motor=MotorParams(...)``, the modules of :data:`MODULES`). Unknown names and bad values
+    are refused (:class:`~neurorat.parameters.ParameterError`) before anything is built.
     """
 
-    def __init__(self, config: BrainConfig = BrainConfig(), robot=None, **module_params):
+    def __init__(
+        self, config: BrainConfig | None = None, robot=None, *, parameters=None, **modules
+    ):
         from neurorat.environments import Robot
 
+        config = BrainConfig() if config is None else config
+        if not isinstance(config, BrainConfig):
+            raise ParameterError(f"config must be a BrainConfig, got {type(config).__name__}")
+        for name, value in modules.items():
+            if name not in MODULES:
+                raise ParameterError(unknown_name_message("brain module", name, MODULES))
+            if not isinstance(value, MODULES[name]):
+                raise ParameterError(
+                    f"{name}= must be a {MODULES[name].__name__}, got {type(value).__name__}"
+                )
+        settings = brain_parameters(config).check(parameters)
+        config = configured(config, settings)
+        given = modules.get("hippocampus")
+        if given is not None and given.capacity != config.capacity:
+            raise ParameterError(
+                f"hippocampus= has capacity {given.capacity} but the brain has "
+                f"{config.capacity} place-cell slots: set brain.capacity (BrainConfig.capacity)"
+            )
         self.config = config
         self.robot = Robot() if robot is None else robot
         self.circuit = brain_circuit(config)
+        self.parameter_space = brain_parameters(config, self.circuit)
         self.dt = config.control_dt / config.substeps
         self._step = self.circuit.compile(self.dt)
-        self._modules = module_params
+        defaults = {name: cls() for name, cls in MODULES.items()}
+        defaults["hippocampus"] = hip.HippocampalParams(capacity=config.capacity)
+        self._modules = {**defaults, **modules}
+        self._settings = {p: v for p, v in settings.items() if not p.startswith("brain.")}
         self._index = {name: i for i, name in enumerate(self.circuit.lesion_targets)}
         self._rest = _resting_levels(config)
 
     # ----------------------------------------------------------------- parameters and state
-    def params(self, lesion=None, entries: int | None = None) -> BrainParams:
-        """Parameters with ``lesion`` applied (validated against the brain's names)."""
-        lesion = Lesion.parse(lesion).validate(self.circuit, self.config.control_dt)
-        m = self._modules
+    def split(self, lesion):
+        """``(lesion, settings)``: the lesion terms of a condition (validated against the
+        circuit) and its parameter settings (checked); see :func:`check_condition`."""
+        return check_condition(
+            lesion, self.config, circuit=self.circuit, space=self.parameter_space
+        )
+
+    def _resolve(self, lesion, parameters):
+        """The lesion terms and every non-static setting a run uses: the brain's own,
+        overridden by ``parameters`` and by the lesion's settings (the two may not both set
+        one parameter)."""
+        lesion, settings = self.split(lesion)
+        extra = self.parameter_space.check(parameters)
+        for path in extra:
+            if self.parameter_space[path].static:
+                raise ParameterError(
+                    f"parameter {path!r} is static: give it to RatBrain(parameters=...)"
+                )
+            if path in settings:
+                raise ParameterError(
+                    f"parameter {path!r} is set both by the lesion ({lesion}) and by "
+                    "parameters=: set it once"
+                )
+        return lesion, {**self._settings, **extra, **settings}
+
+    def _module_params(self, settings) -> dict:
+        changes: dict[str, dict] = {}
+        for path, value in settings.items():
+            module, _, name = path.partition(".")
+            if module in MODULES:
+                changes.setdefault(module, {})[name] = value
+        return {
+            m: dataclasses.replace(obj, **changes[m]) if m in changes else obj
+            for m, obj in self._modules.items()
+        }
+
+    def params(self, lesion=None, entries: int | None = None, parameters=None) -> BrainParams:
+        """Parameters with ``lesion`` applied (validated against the brain's names) and its
+        parameter settings, and the settings of ``parameters`` (path -> value) for this run."""
+        lesion, settings = self._resolve(lesion, parameters)
+        m = self._module_params(settings)
+        circuit = {p: v for p, v in settings.items() if p in self.circuit.parameters}
         return BrainParams(
-            circuit=self.circuit.params(lesion, dt=self.config.control_dt, entries=entries),
-            sensory=m.get("sensory", sensory.SensoryParams()),
-            parahippocampus=m.get("parahippocampus", php.ParahippocampalParams()),
-            hippocampus=m.get("hippocampus", hip.HippocampalParams(capacity=self.config.capacity)),
-            amygdala=m.get("amygdala", amy.AmygdalaParams()),
-            motor=m.get("motor", motor.MotorParams()),
+            circuit=self.circuit.params(
+                lesion, dt=self.config.control_dt, entries=entries, **circuit
+            ),
+            sensory=m["sensory"],
+            parahippocampus=m["parahippocampus"],
+            hippocampus=m["hippocampus"],
+            amygdala=m["amygdala"],
+            motor=m["motor"],
             rest_dorsal=jnp.asarray(self._rest[0]),
             rest_ventral=jnp.asarray(self._rest[1]),
         )
 
+    def parameter_values(self, lesion=None, parameters=None) -> dict:
+        """Every parameter a run with ``lesion`` (and ``parameters``) uses, path -> value as
+        plain JSON (arrays as nested lists), in the order of :func:`brain_parameters`. For
+        provenance: the ``parameters`` attr of a recording."""
+        lesion, settings = self._resolve(lesion, parameters)
+        modules = self._module_params(settings)
+        circuit = self.circuit.parameter_values(lesion)
+        used = {f"brain.{k}": v for k, v in declared_values(self.config).items()}
+        for module, obj in modules.items():
+            used |= {f"{module}.{k}": v for k, v in declared_values(obj).items()}
+        used |= {k: float(settings.get(k, v)) for k, v in circuit.items()}
+        return {path: used[path] for path in self.parameter_space}
+
     def lesion_entries(self, lesions) -> int:
         """Gain-table entries needed to stack ``lesions`` (for vmapped studies)."""
         return max(
-            self.circuit.lesion_table(Lesion.parse(x), self.config.control_dt)[0].shape[1]
+            self.circuit.lesion_table(self.split(x)[0], self.config.control_dt)[0].shape[1]
             for x in lesions
         )
 

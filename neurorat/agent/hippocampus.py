@@ -22,16 +22,23 @@ the brain step jits; unrecruited slots are silent.
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass, static
+from neurorat._pytree import pytree_dataclass
+from neurorat.parameters import field, parameter_set
+
+_NONE_GIVEN = "our choice: Koene et al. give no thresholds"
 
 
-@pytree_dataclass
+@parameter_set
 class HippocampalParams:
     """Thresholds of the place-cell layer (documented defaults; the paper gives none).
 
+    capacity: place-cell slots (static: the layer's array size; in the brain it is
+        ``BrainConfig.capacity``).
     place_width: tuning width of a place cell in configuration space (a ~0.25 m place field at
         the default parahippocampal gains).
     recruit_threshold: recruit a new cell when the best match is below this.
@@ -42,14 +49,42 @@ class HippocampalParams:
     near_size: ... and at least this apparent size (rad) is the stimulus 'at' the place.
     """
 
-    capacity: int = static(default=128)
-    place_width: float = 0.15
-    recruit_threshold: float = 0.45
-    match_threshold: float = 0.8
-    drift_threshold: float = 0.2
-    view_width: float = 0.6
-    ahead: float = 0.35
-    near_size: float = 1.2
+    capacity: int = field(
+        128, low=1, static=True, units="cells", doc="place-cell slots (the layer's array size)",
+        source="our choice: room for the paper's map (fig. 4)",
+    )  # fmt: skip
+    place_width: float = field(
+        0.15, positive=True,
+        doc="tuning width of a place cell in configuration space (~0.25 m place fields)",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
+    recruit_threshold: float = field(
+        0.45, low=0.0, high=1.0, doc="recruit a new cell when the best match is below this",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
+    match_threshold: float = field(
+        0.8, low=0.0, high=1.0, doc="a match this good may correct path integration",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
+    drift_threshold: float = field(
+        0.2, low=0.0, units="m",
+        doc="distance between path integration and the matched place before correcting",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
+    view_width: float = field(
+        0.6, positive=True, units="rad", doc="tuning width of distal stimulus recognition",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
+    ahead: float = field(
+        0.35, low=0.0, high=math.pi, units="rad",
+        doc="a stimulus within this angle of straight ahead (and near) is 'at' the place",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
+    near_size: float = field(
+        1.2, low=0.0, units="rad",
+        doc="apparent size above which a stimulus ahead is 'at' the place",
+        source=_NONE_GIVEN,
+    )  # fmt: skip
 
 
 @pytree_dataclass

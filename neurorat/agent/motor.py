@@ -17,12 +17,16 @@ import jax
 import jax.numpy as jnp
 
 from neurorat._pytree import pytree_dataclass
+from neurorat.parameters import field, parameter_set
 
 #: The dorsal basal ganglia's fixed action patterns (Koene et al., sec. 2.1), in channel order.
 FIXED_ACTIONS = ("avoid_right_wall", "avoid_left_wall", "avoid_front_wall", "consume")
 
 
-@pytree_dataclass
+_OPEN = "our choice: Koene et al. (sec. 2.1) give no numbers"
+
+
+@parameter_set
 class MotorParams:
     """Wheel commands as fractions of the top wheel speed, and restlessness timing (s).
 
@@ -35,40 +39,35 @@ class MotorParams:
     Koene et al. citing Tinbergen).
     """
 
-    fap_table: jax.Array = None
-    forward: float = 0.25
-    turn_gain: float = 4.0
-    restlessness_threshold: float = 1.0
-    restless_turn_duration: float = 0.6
-    restless_turn: jax.Array = None
-    fap_duration: float = 0.4
-
-    def __init__(
-        self,
-        fap_table=None,
-        forward=0.25,
-        turn_gain=4.0,
-        restlessness_threshold=1.0,
-        restless_turn_duration=0.6,
-        restless_turn=None,
-        fap_duration=0.4,
-    ):
-        table = (
-            jnp.array([[-0.35, -0.05], [-0.05, -0.35], [-0.4, -0.1], [0.0, 0.0]])
-            if fap_table is None
-            else jnp.asarray(fap_table)
-        )
-        turn = jnp.array([0.4, -0.2]) if restless_turn is None else jnp.asarray(restless_turn)
-        for name, value in dict(
-            fap_table=table,
-            forward=forward,
-            turn_gain=turn_gain,
-            restlessness_threshold=restlessness_threshold,
-            restless_turn_duration=restless_turn_duration,
-            restless_turn=turn,
-            fap_duration=fap_duration,
-        ).items():
-            object.__setattr__(self, name, value)
+    fap_table: jax.Array = field(
+        ((-0.35, -0.05), (-0.05, -0.35), (-0.4, -0.1), (0.0, 0.0)), low=-1.0, high=1.0,
+        doc="(left, right) wheel fractions of each fixed action pattern (avoid right, left, "
+        "front wall; consume)",
+        source="Koene et al. sec. 2.1 (away from a wall on the left: a weak backward motion of "
+        "the left wheel, a strong one of the right); magnitudes our choice",
+    )  # fmt: skip
+    forward: float = field(0.25, low=0.0, units="m/s", doc="orienting speed", source=_OPEN)
+    turn_gain: float = field(
+        4.0, low=0.0, units="1/s", doc="orienting turn rate per rad of direction error",
+        source=_OPEN,
+    )  # fmt: skip
+    restlessness_threshold: float = field(
+        1.0, low=0.0, units="s", doc="indecision before a random turn", source=_OPEN
+    )
+    restless_turn_duration: float = field(
+        0.6, low=0.0, units="s", doc="length of a random turn", source=_OPEN
+    )
+    restless_turn: jax.Array = field(
+        (0.4, -0.2), low=-1.0, high=1.0,
+        doc="(outer, inner) wheel fractions of a random turn (with some forward motion)",
+        source="Koene et al. sec. 2.1 (a random left or right turn with some forward motion); "
+        "magnitudes our choice",
+    )  # fmt: skip
+    fap_duration: float = field(
+        0.4, low=0.0, units="s", doc="how long a fixed action pattern runs once elicited",
+        source="Koene et al. citing Tinbergen: once elicited, a pattern is uninfluenced by "
+        "further cues; length our choice",
+    )  # fmt: skip
 
 
 @pytree_dataclass

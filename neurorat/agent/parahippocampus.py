@@ -17,15 +17,19 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass
+from neurorat.parameters import field, parameter_set
 
 
-@pytree_dataclass
+@parameter_set
 class ParahippocampalParams:
     """``size_gain``: weight of landmark apparent size (rad) against the angle code in the place
     configuration (10: a 0.1 rad landmark counts as much as 1 rad of separation)."""
 
-    size_gain: float = 10.0
+    size_gain: float = field(
+        10.0, low=0.0, units="1/rad",
+        doc="weight of landmark apparent size against the angle code in the place configuration",
+        source="our choice: a 0.1 rad landmark counts as much as 1 rad of separation",
+    )  # fmt: skip
 
 
 def stimulus_code(vision, directions: jax.Array, visible: jax.Array):

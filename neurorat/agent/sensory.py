@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from neurorat._pytree import pytree_dataclass
+from neurorat.parameters import field, parameter_set
 
 N_SECTORS = 8
 #: The ventral basal ganglia's eight egocentric direction sectors, counter-clockwise from ahead
@@ -44,7 +45,10 @@ class Stimuli:
     lit: jax.Array
 
 
-@pytree_dataclass
+_OPEN = "our choice: Koene et al. (sec. 2.1) leave the salience normalisation open"
+
+
+@parameter_set
 class SensoryParams:
     """Gains of the salience normalisation (the paper leaves them open; documented choices).
 
@@ -54,18 +58,39 @@ class SensoryParams:
     ``size_weight``: how much of that attractiveness grows with apparent size (nearer is more
     salient). ``frontal_bias``: how much less salient a stimulus straight behind is than one
     straight ahead (linear in angle; the orienting system favours what is in front, so the
-    exploration order follows the starting orientation). ``reward_scale``: battery change that saturates the taste salience.
-    ``odometry_noise``: relative noise of the wheel and gyro readings (drift for the
-    hippocampus to correct).
+    exploration order follows the starting orientation). ``reward_scale``: battery change that
+    saturates the taste salience. ``odometry_noise``: relative noise of the wheel and gyro
+    readings (drift for the hippocampus to correct).
     """
 
-    size_reference: float = 0.5
-    panel_innate: float = 0.45
-    centre_innate: float = 0.5
-    size_weight: float = 0.3
-    frontal_bias: float = 0.5
-    reward_scale: float = 1.0
-    odometry_noise: float = 0.02
+    size_reference: float = field(
+        0.5, positive=True, units="rad",
+        doc="apparent size at which visual salience saturates at 1 (a 0.20 m panel at 0.4 m)",
+        source=_OPEN,
+    )  # fmt: skip
+    panel_innate: float = field(
+        0.45, low=0.0, high=1.0, doc="innate (light-seeking) salience of a lit goal panel",
+        source=_OPEN,
+    )  # fmt: skip
+    centre_innate: float = field(
+        0.5, low=0.0, high=1.0, doc="innate salience of the lit centre lamp", source=_OPEN
+    )
+    size_weight: float = field(
+        0.3, low=0.0, high=1.0, doc="part of the innate salience that grows with apparent size",
+        source=_OPEN,
+    )  # fmt: skip
+    frontal_bias: float = field(
+        0.5, low=0.0, high=1.0,
+        doc="how much less salient a stimulus straight behind is than one straight ahead",
+        source=_OPEN,
+    )  # fmt: skip
+    reward_scale: float = field(
+        1.0, positive=True, doc="battery change that saturates the taste salience", source=_OPEN
+    )
+    odometry_noise: float = field(
+        0.02, low=0.0, doc="relative noise of the wheel and gyro readings (path-integration drift)",
+        source=_OPEN,
+    )  # fmt: skip
 
 
 def stimuli(vision) -> Stimuli:

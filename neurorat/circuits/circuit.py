@@ -245,6 +245,7 @@ class Circuit:
         sources: Mapping[str, str] | None = None,
         area: str | None = None,
         coords: Mapping[str, Sequence] | None = None,
+        share_parameters: bool = True,
     ) -> Circuit:
         """Copy every population and projection of ``other`` into this circuit as
         ``"<prefix>.<name>"`` (e.g. two basal ganglia as ``dorsal.gpi`` and ``ventral.gpi``).
@@ -253,9 +254,12 @@ class Circuit:
         ``other``'s projections from that input come from them instead (a basal ganglia's
         ``salience`` input fed by a salience population). Unmapped inputs become inputs
         ``"<prefix>.<input>"``. Parameters are shared by name (one dopamine level for the
-        whole brain); their defaults must agree. ``area`` overrides the included populations'
-        area (default: ``prefix``). Unit dims are renamed ``"<prefix>_<dim>"`` (two included
-        basal ganglia of different sizes get ``dorsal_channel`` and ``ventral_channel``);
+        whole brain; their defaults must agree), or with ``share_parameters=False`` become the
+        included circuit's own ``"<prefix>.<parameter>"`` (``dorsal.dopamine``; the short name
+        ``dopamine`` then sets every one of them, as ``stn`` lesions every included STN).
+        ``area`` overrides the included populations' area (default: ``prefix``). Unit dims are
+        renamed ``"<prefix>_<dim>"`` (two included basal ganglia of different sizes get
+        ``dorsal_channel`` and ``ventral_channel``);
         ``coords`` maps an original dim name to new unit labels.
         """
         coords = dict(coords or {})
@@ -272,8 +276,12 @@ class Circuit:
                 raise CircuitError(
                     unknown_name_message(f"input of {other.name!r}", name, other._inputs)
                 )
+        own = {} if share_parameters else {n: f"{prefix}.{n}" for n in other._parameters}
         for name, spec in other._parameters.items():
-            if name in self._parameters:
+            if name in own:
+                self.add_parameter(own[name], spec.default, low=spec.low, high=spec.high,
+                                   doc=spec.doc)  # fmt: skip
+            elif name in self._parameters:
                 if self._parameters[name].default != spec.default:
                     raise CircuitError(
                         f"parameter {name!r} is {self._parameters[name].default} here but "
@@ -305,7 +313,7 @@ class Circuit:
                 1.0,
                 other._weights[p.name] if p.pattern == "matrix" else p.pattern,
                 name=None if own_name else f"{prefix}.{p.name}",
-                modulation=dict(p.modulation),
+                modulation={own.get(k, k): v for k, v in p.modulation},
             )
             if p.pattern != "matrix":
                 self._weights[self._last_projection] = other._weights[p.name]
@@ -461,7 +469,8 @@ class Circuit:
     def resolve_lesion_term(self, term: LesionTerm) -> tuple[str, tuple[str, ...]]:
         """``("gain", targets)`` or ``("parameter", (name,))`` for a lesion term; raises
         :class:`~neurorat.lesion.LesionError` with the nearest valid name when it names nothing."""
-        if term.target in self._parameters:
+        parameters = self.parameter_names(term.target)
+        if parameters:
             if term.value is None:
                 raise LesionError(
                     f"lesion {str(term)!r} sets parameter {term.target!r} and needs a level, "
@@ -469,13 +478,14 @@ class Circuit:
                 )
             if term.has_window:
                 raise LesionError(f"parameter lesion {str(term)!r} cannot have a time window")
-            spec = self._parameters[term.target]
-            if not spec.low <= term.value <= spec.high:
-                raise LesionError(
-                    f"{term.target}={term.value:g} is outside the allowed range "
-                    f"[{spec.low:g}, {spec.high:g}]"
-                )
-            return "parameter", (term.target,)
+            for name in parameters:
+                spec = self._parameters[name]
+                if not spec.low <= term.value <= spec.high:
+                    raise LesionError(
+                        f"{term.target}={term.value:g} is outside the allowed range "
+                        f"[{spec.low:g}, {spec.high:g}]"
+                    )
+            return "parameter", parameters
         check_gain(term)
         if term.is_projection:
             if term.target in self._projections:
@@ -501,9 +511,17 @@ class Circuit:
         suffixed = tuple(n for n in self._populations if n.endswith("." + term.target))
         if suffixed:  # "stn" lesions every included STN ("dorsal.stn", "ventral.stn")
             return "gain", suffixed
-        short = {n.rsplit(".", 1)[1] for n in self._populations if "." in n}
+        short = {n.rsplit(".", 1)[1] for n in [*self._populations, *self._parameters] if "." in n}
         valid = {*self._populations, *self._inputs, *areas, *self._parameters, *short}
         raise unknown_target(term, sorted(valid))
+
+    def parameter_names(self, name: str) -> tuple[str, ...]:
+        """The circuit parameters ``name`` sets: itself, or every ``"<prefix>.<name>"`` of the
+        circuits included with their own parameters (``dopamine`` -> ``dorsal.dopamine``,
+        ``ventral.dopamine``); empty when it names none."""
+        if name in self._parameters:
+            return (name,)
+        return tuple(n for n in self._parameters if n.endswith("." + name))
 
     def lesion_table(self, lesion=None, dt: float | None = None, entries: int | None = None):
         """The ``(n_targets, K, 3)`` gain table and parameter overrides for ``lesion``."""
@@ -515,7 +533,7 @@ class Circuit:
         check_repeats(resolved, dt)
         for term, (kind, names) in resolved:
             if kind == "parameter":
-                overrides[names[0]] = float(term.value)
+                overrides.update(dict.fromkeys(names, float(term.value)))
                 continue
             start, stop = term.window_seconds(dt)
             for name in names:
@@ -539,7 +557,7 @@ class Circuit:
         for term in Lesion.parse(lesion).terms:
             kind, names = self.resolve_lesion_term(term)
             if kind == "parameter":
-                values[names[0]] = float(term.value)
+                values.update(dict.fromkeys(names, float(term.value)))
         return values
 
     def params(
@@ -550,9 +568,10 @@ class Circuit:
         table, lesion_overrides = self.lesion_table(lesion, dt, entries)
         values = {k: v.default for k, v in self._parameters.items()}
         for key, value in {**lesion_overrides, **overrides}.items():
-            if key not in values:
+            names = self.parameter_names(key)
+            if not names:
                 raise CircuitError(unknown_name_message("parameter", key, values))
-            values[key] = float(value)
+            values.update(dict.fromkeys(names, float(value)))
         return CircuitParams(
             populations=dict(self._population_objects),
             weights={k: jnp.asarray(v) for k, v in self._weights.items()},

@@ -91,7 +91,7 @@ def lesion_gains(circuit, lesion=None) -> tuple[dict[str, float], dict[str, floa
     for term in Lesion.parse(lesion).terms:
         kind, names = circuit.resolve_lesion_term(term)
         if kind == "parameter":
-            parameters[names[0]] = float(term.value)
+            parameters.update(dict.fromkeys(names, float(term.value)))
             continue
         windowed = windowed or term.has_window
         gain = 0.0 if term.value is None else float(term.value)

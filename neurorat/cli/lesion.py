@@ -49,7 +49,10 @@ def _parse_seeds(ctx, param, value):
     required=True,
     metavar="[NAME:]SPEC",
     help="A group: a lesion spec ('sham', 'amygdala', 'stn=0.5', 'gpe->stn', "
-    "'dopamine=0.05', 'amygdala@5000:6500steps'), optionally named 'NAME:SPEC'. Repeat.",
+    "'dopamine=0.05', 'amygdala@5000:6500steps'), optionally named 'NAME:SPEC'. A spec may set "
+    "parameters, alone or with lesion terms: 'wide:hippocampus.place_width=0.25+amygdala', "
+    "'ventral.dopamine=0.05' (any parameter of docs/brain.md; all conditions run vmapped in one "
+    "compile, so a static one such as brain.capacity is refused: one study per value). Repeat.",
 )
 @click.option(
     "--seeds",

@@ -34,6 +34,17 @@ PROTOCOLS = ("plus-maze", "plus_maze")
     "--lesion", "lesions", multiple=True, help="Lesion spec (repeatable; see docs/lesions.md)."
 )
 @click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="PATH=VALUE",
+    help="Set a brain parameter (repeatable), e.g. motor.fap_duration=0.5, "
+    "hippocampus.place_width=0.25, dorsal.dopamine=0.1 (dopamine: both basal ganglia); an array "
+    "as comma-separated numbers. brain.* paths (brain.capacity, brain.substeps, ...) and "
+    "hippocampus.capacity are static: they rebuild the brain, which one run compiles anyway. "
+    "Every path, its range and source: docs/brain.md.",
+)
+@click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
     required=True,
@@ -48,31 +59,30 @@ PROTOCOLS = ("plus-maze", "plus_maze")
     help="Shorten every stage to this many steps (tests and demos).",
 )
 @click.pass_context
-def run(ctx, protocol, seed, physics, lesions, out, steps_per_stage):
+def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
     """Run the three stages of the plus-maze task (pre-training, training, recall) and write
     recording.nc, metrics.json and the figures into OUT."""
     written = []
     with interruptible(lambda: kept_files(out, written)):
-        from neurorat.agent.brain import BrainConfig, brain_circuit
         from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
 
         protocol_ = PlusMazeProtocol()
         if steps_per_stage is not None:
             protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
-        config = BrainConfig()
-        lesion = parse_lesions(lesions, brain_circuit(config), dt=config.control_dt,
-                               steps=protocol_.total, what="the plus-maze protocol")  # fmt: skip
+        parameters = _parameters(settings)
+        lesion = _lesion(lesions, parameters, protocol_.total)
         prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         jax_setup()
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
         from neurorat.experiments.plus_maze_plots import save_figures
         from neurorat.recording import save, write_json
 
-        experiment = PlusMazeExperiment(physics, protocol=protocol_)
+        experiment = PlusMazeExperiment(physics, protocol=protocol_, parameters=parameters)
         total = experiment.protocol.total
+        set_text = f", parameters {' '.join(settings)}" if settings else ""
         click.echo(
             f"plus maze: {total} control steps ({total * experiment.env.control_dt:.0f} s "
-            f"simulated) on {physics} physics, seed {seed}, lesion {lesion}"
+            f"simulated) on {physics} physics, seed {seed}, lesion {lesion}{set_text}"
         )
         ds = _simulate(experiment, seed, lesion)
         written.append(save(ds, out / "recording.nc"))
@@ -84,6 +94,40 @@ def run(ctx, protocol, seed, physics, lesions, out, steps_per_stage):
         f"wrote {out / 'recording.nc'}, {out / 'metrics.json'} and "
         f"{', '.join(p.name for p in written[2:])} in {out}"
     )
+
+
+def _parameters(settings) -> dict:
+    """The ``--set`` options as checked parameter settings (a usage error names the bad one)."""
+    from neurorat.agent.brain import brain_parameters
+    from neurorat.parameters import ParameterError
+
+    try:
+        return brain_parameters().parse_all(settings)
+    except ParameterError as error:
+        raise click.BadParameter(str(error), param_hint="'--set'") from None
+
+
+def _lesion(specs, parameters: dict, steps: int):
+    """The ``--lesion`` options combined and checked against the brain built with the ``--set``
+    ``parameters`` (names, parameter terms, windows); a parameter set by both is refused."""
+    from neurorat.agent.brain import BrainConfig, check_condition, configured
+    from neurorat.lesion import LesionError, check_windows
+
+    config = configured(BrainConfig(), parameters)
+    lesion = parse_lesions(specs)
+    try:
+        _, lesion_settings = check_condition(lesion, config)
+        check_windows(lesion, steps * config.control_dt, config.control_dt, steps=steps,
+                      what="the plus-maze protocol")  # fmt: skip
+    except LesionError as error:
+        raise click.BadParameter(str(error), param_hint="'--lesion'") from None
+    both = [p for p in lesion_settings if p in parameters]
+    if both:
+        raise click.BadParameter(
+            f"parameter {both[0]!r} is set by both --set and --lesion: set it once",
+            param_hint="'--set'",
+        )
+    return lesion
 
 
 def _simulate(experiment, seed, lesion):

@@ -31,6 +31,7 @@ from neurorat._chunks import scan_in_chunks
 from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
 from neurorat.agent import BrainConfig, RatBrain
+from neurorat.agent.brain import brain_parameters, configured
 from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
 from neurorat.lesion import Lesion, check_windows
 from neurorat.recording import json_attr, provenance
@@ -84,6 +85,10 @@ class PlusMazeExperiment:
     """The rat, its brain and the plus-maze protocol, compiled once.
 
     ``run(seed, lesion)`` gives one recording; ``run_batch(seeds, lesions)`` vmaps over both.
+    A lesion may set parameters too (``"amygdala+motor.fap_duration=0.5"``, see
+    :meth:`check_lesion`); ``parameters`` (dotted path -> value, :func:`~neurorat.agent.brain.
+    brain_parameters`) and ``module_params`` (``motor=MotorParams(...)``) are the brain's own
+    (:class:`~neurorat.agent.RatBrain`); ``brain.*`` paths change ``config``.
     """
 
     def __init__(
@@ -92,9 +97,12 @@ class PlusMazeExperiment:
         protocol: PlusMazeProtocol = PlusMazeProtocol(),
         config: BrainConfig | None = None,
         maze: Maze | None = None,
+        *,
+        parameters=None,
         **module_params,
     ):
         config = BrainConfig() if config is None else config
+        config = configured(config, brain_parameters(config).check(parameters))
         self.protocol = protocol
         self.physics = physics
         self.env = PlusMaze(
@@ -104,7 +112,9 @@ class PlusMazeExperiment:
             control_dt=config.control_dt,
             shuffle_rewards=True,
         )
-        self.brain = RatBrain(config, robot=self.env.maze.robot, **module_params)
+        self.brain = RatBrain(
+            config, robot=self.env.maze.robot, parameters=parameters, **module_params
+        )
         self._compiled = {}
 
     # ------------------------------------------------------------------ closed loop
@@ -225,11 +235,14 @@ class PlusMazeExperiment:
         return {k: v[:n] for k, v in records.items()}
 
     def check_lesion(self, lesion) -> Lesion:
-        """``lesion`` parsed and checked against the brain's names and the protocol's length (a
-        window that would never act is refused, see :func:`neurorat.lesion.check_windows`);
-        raises :class:`~neurorat.LesionError`."""
+        """``lesion`` parsed and checked against the brain's names, its parameters (a term
+        ``path=value`` sets a parameter for the run; a static one is refused, see
+        :func:`~neurorat.agent.brain.check_condition`) and the protocol's length (a window that
+        would never act is refused, see :func:`neurorat.lesion.check_windows`); raises
+        :class:`~neurorat.LesionError`."""
         dt, steps = float(self.env.control_dt), int(self.protocol.total)
-        lesion = Lesion.parse(lesion).validate(self.brain.circuit, dt)
+        lesion = Lesion.parse(lesion)
+        self.brain.split(lesion)
         return check_windows(lesion, steps * dt, dt, steps=steps, what="the plus-maze protocol")
 
     def run(
@@ -355,7 +368,7 @@ class PlusMazeExperiment:
             coords["condition"] = [str(x) for x in lesions]
             coords["seed"] = seeds
         ds = xr.Dataset(data, coords=coords)
-        used = [circuit.parameter_values(x) for x in lesions]
+        used = [self.brain.parameter_values(x) for x in lesions]
         ds.attrs.update(
             dt=dt,
             physics=self.physics,

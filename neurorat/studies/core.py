@@ -70,8 +70,27 @@ def split_condition(spec) -> tuple[str, object]:
     return spec.strip(), spec
 
 
+def condition_from_settings(settings: Mapping) -> Lesion:
+    """A condition given as parameter settings (``{"hippocampus.place_width": 0.25}``) as the
+    :class:`Lesion` of its ``path=value`` terms (``"hippocampus.place_width=0.25"``)."""
+    terms = []
+    for path, value in settings.items():
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise LesionError(
+                f"parameter {path!r} of a condition must be a number, got {value!r} (a study "
+                "varies scalar parameters; set others for the whole study)"
+            )
+        terms.append(f"{path}={float(value)!r}")
+    if not terms:
+        raise LesionError("a condition given as parameter settings needs at least one")
+    return Lesion.parse("+".join(terms))
+
+
 def normalise_conditions(conditions) -> dict[str, Lesion]:
-    """Group name -> parsed :class:`Lesion` from a mapping, a list of specs or one spec."""
+    """Group name -> parsed :class:`Lesion` from a mapping, a list of specs or one spec. A
+    spec is a lesion string, which may set parameters (``"wide:hippocampus.place_width=0.25"``,
+    ``"amygdala+motor.fap_duration=0.5"``), a :class:`Lesion`, or, in a mapping, a dict of
+    parameter settings (``{"wide": {"hippocampus.place_width": 0.25}}``)."""
     if isinstance(conditions, str | Lesion):
         conditions = [conditions]
     if isinstance(conditions, Mapping):
@@ -92,7 +111,8 @@ def normalise_conditions(conditions) -> dict[str, Lesion]:
         if name in out:
             raise StudyError(f"condition name {name!r} is given twice")
         try:
-            out[name] = Lesion.parse(spec)
+            out[name] = condition_from_settings(spec) if isinstance(spec, Mapping) else (
+                Lesion.parse(spec))  # fmt: skip
         except LesionError as error:
             raise LesionError(f"condition {name!r}: {error}") from None
     return out
@@ -398,9 +418,13 @@ def plan_study(
         "parameters": proto.parameters(),
         "record": bool(record),
         "conditions": {
-            name: {"lesion": str(lesion), "key": store.lesion_key(lesion)}
+            name: {
+                "lesion": str(lesion),
+                "key": store.lesion_key(lesion),
+                "parameters": proto.settings(lesion),
+            }
             for name, lesion in groups.items()
-        },
+        },  # fmt: skip
         "seeds": store.encode_seeds(seed_list),
     }
     done = frozenset()
@@ -592,6 +616,9 @@ def assemble(plan: StudyPlan, runs: dict) -> xr.Dataset:
         "physics": p.physics,
         "protocol_parameters": json_attr(p.parameters()),
         "conditions": json_attr({n: str(lesion) for n, lesion in plan.conditions.items()}),
+        "parameters": json_attr(
+            {n: p.parameter_values(lesion) for n, lesion in plan.conditions.items()}
+        ),
         "seeds": json_attr(seeds.tolist()),
         "control": plan.control,
         "control_is_sham": int(plan.control_is_sham),
@@ -628,6 +655,11 @@ def study(
     conditions : a mapping group name -> lesion (a :class:`~neurorat.Lesion` or its string form;
         ``"sham"`` / ``"intact"`` is no lesion), or a list of lesion strings, each named by
         itself or written ``"name:spec"`` (``"no-amy:amygdala"``). Grammar: ``docs/lesions.md``.
+        A condition may set parameters, alone or with lesion terms: ``"path=value"`` terms
+        (``"wide:hippocampus.place_width=0.25+amygdala"``), or in a mapping a dict of settings
+        (``{"wide": {"hippocampus.place_width": 0.25}}``). Every condition runs in the same
+        vmapped program (one compile), so a static parameter (``brain.*``,
+        ``hippocampus.capacity``: it changes array shapes) is refused; run one study per value.
     seeds : a count ``n`` (seeds ``0 .. n-1``), a ``range``, a sequence of distinct ints, or
         the same as text: ``"20"``, ``"1000-1099"`` (both ends included), ``"3,5,8"``; every
         seed in ``[0, 2**32 - 1]``. The same seeds (animals: start orientation, reward mapping,
@@ -662,7 +694,8 @@ def study(
     lesion string) and ``seed``: one scalar variable per metric (``long_name`` and ``units``
     attrs), a few per-run arrays (``recall_order`` over ``visit``, ``arm_reward`` over ``arm``)
     and, with ``record``, the recordings. Attrs: ``study_protocol``, ``physics``,
-    ``protocol_parameters`` (JSON), ``conditions`` (JSON name -> lesion string), ``seeds``,
+    ``protocol_parameters`` (JSON), ``conditions`` (JSON name -> lesion string),
+    ``parameters`` (JSON name -> every parameter the condition's runs used), ``seeds``,
     ``control``, ``metrics``, ``key_metrics``, ``neurorat_version``, ``command_line``.
 
     Resuming

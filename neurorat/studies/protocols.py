@@ -131,6 +131,19 @@ class StudyProtocol:
         check_windows(lesion, self.duration, self.dt, steps=self.steps_per_run,
                       what=f"the {self.name} protocol")  # fmt: skip
 
+    def settings(self, lesion: Lesion) -> dict:
+        """The parameters a condition sets (its ``path=value`` terms), path -> value."""
+        out = {}
+        for term in lesion.terms:
+            kind, names = self.circuit.resolve_lesion_term(term)
+            if kind == "parameter":
+                out |= dict.fromkeys(names, float(term.value))
+        return out
+
+    def parameter_values(self, lesion: Lesion) -> dict:
+        """Every parameter a run of the condition ``lesion`` uses, path -> value (JSON)."""
+        return self.circuit.parameter_values(lesion)
+
 
 # ---------------------------------------------------------------------------------- plus maze
 PLUS_MAZE_METRICS = {
@@ -242,24 +255,56 @@ class PlusMazeStudy(StudyProtocol):
     extra_values = 12  # recall_order, pretraining_order, arm_reward
 
     def __init__(self, physics: str, options=None):
+        from neurorat.agent.brain import BrainConfig, brain_circuit, brain_parameters
         from neurorat.experiments.plus_maze import PlusMazeProtocol
 
         self.physics = physics
         defaults = dataclasses.asdict(PlusMazeProtocol())
         self.options = _check_options(options, defaults, self.name)
-        self.experiment = _plus_maze_experiment(physics, tuple(sorted(self.options.items())))
-        self.circuit = self.experiment.brain.circuit
-        self.dt = float(self.experiment.env.control_dt)
-        self.steps_per_run = int(self.experiment.protocol.total)
+        # conditions are checked against the brain's description; the experiment (its
+        # environment and compiled brain) is built when a batch first needs it
+        self.config = BrainConfig()
+        self.circuit = brain_circuit(self.config)
+        self.space = brain_parameters(self.config, self.circuit)
+        self.dt = float(self.config.control_dt)
+        self.steps_per_run = int(PlusMazeProtocol(**self.options).total)
         self._entries = None
 
+    @property
+    def experiment(self):
+        """The compiled closed loop (one per physics and stage lengths in a process)."""
+        return _plus_maze_experiment(self.physics, tuple(sorted(self.options.items())))
+
     def parameters(self) -> dict:
-        """The protocol's stage lengths, the brain configuration and the control step."""
+        """The protocol's stage lengths, the brain configuration, the control step and the
+        value of every brain parameter (path -> value) before the conditions' settings."""
         return {
             "protocol": dict(self.options),
-            "brain": dataclasses.asdict(self.experiment.brain.config),
+            "brain": dataclasses.asdict(self.config),
             "control_dt": self.dt,
+            "values": self.experiment.brain.parameter_values(),
         }
+
+    def _split(self, lesion: Lesion):
+        from neurorat.agent.brain import check_condition
+
+        return check_condition(lesion, self.config, circuit=self.circuit, space=self.space)
+
+    def validate_lesion(self, lesion: Lesion) -> None:
+        """Check a condition against the brain (names, parameter settings: a static parameter
+        is refused, since every condition shares one compile) and the run length."""
+        self._split(lesion)
+        check_windows(lesion, self.duration, self.dt, steps=self.steps_per_run,
+                      what=f"the {self.name} protocol")  # fmt: skip
+
+    def settings(self, lesion: Lesion) -> dict:
+        """The parameters a condition sets, by declared path (``dopamine`` gives
+        ``dorsal.dopamine`` and ``ventral.dopamine``)."""
+        return {k: _plain(v) for k, v in self._split(lesion)[1].items()}
+
+    def parameter_values(self, lesion: Lesion) -> dict:
+        """Every brain parameter a run of the condition uses (path -> value)."""
+        return self.experiment.brain.parameter_values(lesion)
 
     def prepare(self, lesions) -> None:
         """Size the lesion gain table for every lesion of the study (one compile)."""
@@ -382,6 +427,11 @@ class SelectionStudy(StudyProtocol):
                 recording = _strip(ds.isel(condition=i, drop=True))
             results.append({"metrics": metrics, "extra": {}, "recording": recording})
         return results
+
+
+def _plain(value):
+    array = np.asarray(value)
+    return array.tolist() if array.ndim else array.item()
 
 
 def _strip(ds: xr.Dataset) -> xr.Dataset:
