@@ -86,9 +86,10 @@ class PlusMazeExperiment:
 
     ``run(seed, lesion)`` gives one recording; ``run_batch(seeds, lesions)`` vmaps over both.
     A lesion may set parameters too (``"amygdala+motor.fap_duration=0.5"``, see
-    :meth:`check_lesion`); ``parameters`` (dotted path -> value, :func:`~neurorat.agent.brain.
-    brain_parameters`) and ``module_params`` (``motor=MotorParams(...)``) are the brain's own
-    (:class:`~neurorat.agent.RatBrain`); ``brain.*`` paths change ``config``.
+    :meth:`check_lesion`); ``parameters`` (dotted path -> value, as listed by
+    :func:`~neurorat.agent.brain.brain_parameters`) and ``module_params``
+    (``motor=MotorParams(...)``) are the brain's own (:class:`~neurorat.agent.RatBrain`);
+    ``brain.*`` paths change ``config``.
     """
 
     def __init__(
