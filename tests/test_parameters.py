@@ -315,3 +315,28 @@ def test_the_help_says_which_parameters_a_study_refuses():
     assert "--set PATH=VALUE" in run_help and "static" in run_help
     lesion_help = CliRunner().invoke(main, ["lesion", "--help"]).output
     assert "static" in lesion_help and "refused" in lesion_help
+
+
+def test_an_included_circuit_may_keep_its_own_parameters():
+    from neurorat.circuits import Circuit
+    from neurorat.circuits.basal_ganglia import basal_ganglia
+
+    def two(share):
+        c = Circuit("two loops")
+        c.add_input("drive", 3)
+        for prefix in ("a", "b"):
+            c.include(basal_ganglia(3), prefix, sources={"salience": "drive"},
+                      share_parameters=share)  # fmt: skip
+        return c
+
+    assert list(two(True).parameters) == ["dopamine"]
+    own = two(False)
+    assert list(own.parameters) == ["a.dopamine", "b.dopamine"]
+    assert own.parameter_names("dopamine") == ("a.dopamine", "b.dopamine")
+    assert dict(own.projections["drive->a.striatum_d1"].modulation) == {"a.dopamine": 1.0}
+    assert own.parameter_values("b.dopamine=0.05") == {"a.dopamine": 0.2, "b.dopamine": 0.05}
+    assert own.parameter_values("dopamine=0.05") == {"a.dopamine": 0.05, "b.dopamine": 0.05}
+    levels = own.params(dopamine=0.1).parameters
+    assert float(levels["a.dopamine"]) == float(levels["b.dopamine"]) == pytest.approx(0.1)
+    with pytest.raises(LesionError, match="did you mean 'b.dopamine'"):
+        own.parameter_values("b.dopamin=0.1")
