@@ -228,9 +228,14 @@ def test_the_plus_maze_refuses_repeated_seeds_and_conditions(maze, no_maze_run):
 
 
 def test_the_plus_maze_brain_reports_the_parameters_a_lesion_sets(maze):
+    # each basal ganglia has its own dopamine level; 'dopamine' sets both (as 'stn' lesions both)
     circuit = maze.brain.circuit
-    assert resolve_lesion(None, circuit).parameter_values() == {"dopamine": 0.2}
-    assert resolve_lesion("stn+dopamine=0.05", circuit).parameter_values() == {"dopamine": 0.05}
+    values = resolve_lesion(None, circuit).parameter_values()
+    assert values == {"dorsal.dopamine": 0.2, "ventral.dopamine": 0.2}
+    both = {"dorsal.dopamine": 0.05, "ventral.dopamine": 0.05}
+    assert resolve_lesion("stn+dopamine=0.05", circuit).parameter_values() == both
+    one = {"dorsal.dopamine": 0.2, "ventral.dopamine": 0.05}
+    assert resolve_lesion("stn+ventral.dopamine=0.05", circuit).parameter_values() == one
 
 
 # ------------------------------------------------------------------ item 3: provenance

@@ -198,6 +198,7 @@ class Circuit:
         sources: Mapping[str, str] | None = None,
         area: str | None = None,
         coords: Mapping[str, Sequence] | None = None,
+        share_parameters: bool = True,
     ) -> Circuit:
         """Copy every population and projection of ``other`` (a builder or a description) into
         this circuit as ``"<prefix>.<name>"`` (e.g. two basal ganglia as ``dorsal.gpi`` and
@@ -207,8 +208,10 @@ class Circuit:
         ``other``'s projections from that input come from them instead (a basal ganglia's
         ``salience`` input fed by a salience population). Unmapped inputs become inputs
         ``"<prefix>.<input>"``. Parameters are shared by name (one dopamine level for the
-        whole brain); their defaults must agree. ``area`` overrides the included populations'
-        area (default: ``prefix``). Unit dims are renamed ``"<prefix>_<dim>"`` (two included
+        whole brain; their defaults must agree), or with ``share_parameters=False`` become the
+        included circuit's own ``"<prefix>.<parameter>"`` (``dorsal.dopamine``; the short name
+        ``dopamine`` then sets every one of them, as ``stn`` lesions every included STN).
+        ``area`` overrides the included populations' area (default: ``prefix``). Unit dims are renamed ``"<prefix>_<dim>"`` (two included
         basal ganglia of different sizes get ``dorsal_channel`` and ``ventral_channel``);
         ``coords`` maps an original dim name to new unit labels. The inclusion is recorded in
         the description (:attr:`~neurorat.circuits.CircuitDescription.included`).
@@ -228,8 +231,12 @@ class Circuit:
                 raise CircuitError(
                     unknown_name_message(f"input of {other.name!r}", name, other.inputs)
                 )
+        own = {} if share_parameters else {n: f"{prefix}.{n}" for n in other.parameters}
         for name, spec in other.parameters.items():
-            if name in self._parameters:
+            if name in own:
+                self.add_parameter(own[name], spec.default, low=spec.low, high=spec.high,
+                                   doc=spec.doc)  # fmt: skip
+            elif name in self._parameters:
                 if self._parameters[name].default != spec.default:
                     raise CircuitError(
                         f"parameter {name!r} is {self._parameters[name].default} here but "
@@ -261,7 +268,7 @@ class Circuit:
                 1.0,
                 p.weight if p.pattern == "matrix" else p.pattern,
                 name=None if own_name else f"{prefix}.{p.name}",
-                modulation=dict(p.modulation),
+                modulation={own.get(k, k): v for k, v in p.modulation},
                 transfer=p.transfer,
                 width=p.width,
                 rule=p.rule,

@@ -96,16 +96,17 @@ class CompiledCircuit:
         ``dt``: the rat's brain counts control steps) and circuit parameter overrides (e.g.
         ``dopamine=0.1``). ``entries`` sizes the gain table (to stack the params of several
         lesions)."""
-        from neurorat.circuits.resolution import ResolvedLesion, resolve_lesion
+        from neurorat.circuits.resolution import ResolvedLesion, parameter_names, resolve_lesion
 
         dt = None if isinstance(lesion, ResolvedLesion) else self.dt
         resolved = resolve_lesion(lesion, self.description, dt)
         d = self.description
         values = resolved.parameter_values()
         for key, value in parameters.items():
-            if key not in values:
+            names = parameter_names(d, key)  # 'dopamine' sets every included loop's own
+            if not names:
                 raise CircuitError(unknown_name_message("parameter", key, values))
-            values[key] = float(value)
+            values.update(dict.fromkeys(names, float(value)))
         return CircuitParams(
             populations={s.name: s.population for s in d.population_specs},
             weights={p.name: jnp.asarray(p.weight) for p in d.projection_specs},

@@ -89,7 +89,7 @@ class ResolvedLesion:
     @property
     def parameters(self) -> dict[str, float]:
         """The parameter levels the lesion sets."""
-        return {r.targets[0]: r.value for r in self.terms if r.kind == "parameter"}
+        return {n: r.value for r in self.terms if r.kind == "parameter" for n in r.targets}
 
     @property
     def windowed(self) -> bool:
@@ -206,7 +206,8 @@ def _resolve_term(term: LesionTerm, d: CircuitDescription) -> ResolvedTerm:
         check_gain(term)
         names = _projection_names(term, d, d.plastic)
         return ResolvedTerm(term, "learning", tuple(learning_target(n) for n in names))
-    if term.target in parameters:
+    named = parameter_names(d, term.target)
+    if named:
         if term.value is None:
             raise LesionError(
                 f"lesion {str(term)!r} sets parameter {term.target!r} and needs a level, "
@@ -214,13 +215,14 @@ def _resolve_term(term: LesionTerm, d: CircuitDescription) -> ResolvedTerm:
             )
         if term.has_window:
             raise LesionError(f"parameter lesion {str(term)!r} cannot have a time window")
-        spec = parameters[term.target]
-        if not spec.low <= term.value <= spec.high:
-            raise LesionError(
-                f"{term.target}={term.value:g} is outside the allowed range "
-                f"[{spec.low:g}, {spec.high:g}]"
-            )
-        return ResolvedTerm(term, "parameter", (term.target,))
+        for name in named:
+            spec = parameters[name]
+            if not spec.low <= term.value <= spec.high:
+                raise LesionError(
+                    f"{term.target}={term.value:g} is outside the allowed range "
+                    f"[{spec.low:g}, {spec.high:g}]"
+                )
+        return ResolvedTerm(term, "parameter", named)
     check_gain(term)
     projections = d.projections
     if term.is_projection:
@@ -234,9 +236,19 @@ def _resolve_term(term: LesionTerm, d: CircuitDescription) -> ResolvedTerm:
     suffixed = tuple(n for n in populations if n.endswith("." + term.target))
     if suffixed:  # "stn" lesions every included STN ("dorsal.stn", "ventral.stn")
         return ResolvedTerm(term, "gain", suffixed)
-    short = {n.rsplit(".", 1)[1] for n in populations if "." in n}
+    short = {n.rsplit(".", 1)[1] for n in [*populations, *parameters] if "." in n}
     valid = {*populations, *inputs, *areas, *parameters, *short}
     raise unknown_target(term, sorted(valid))
+
+
+def parameter_names(d: CircuitDescription, name: str) -> tuple[str, ...]:
+    """The circuit parameters ``name`` sets: itself, or every ``"<prefix>.<name>"`` of the
+    circuits included with their own parameters (``dopamine`` -> ``dorsal.dopamine``,
+    ``ventral.dopamine``); empty when it names none."""
+    parameters = d.parameters
+    if name in parameters:
+        return (name,)
+    return tuple(n for n in parameters if n.endswith("." + name))
 
 
 def _projection_names(term: LesionTerm, d: CircuitDescription, allowed) -> tuple[str, ...]:

@@ -31,9 +31,12 @@ from neurorat._chunks import scan_in_chunks
 from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
 from neurorat.agent import BrainConfig, RatBrain
+from neurorat.agent.brain import brain_parameters, configured
+from neurorat.circuits.resolution import ResolvedLesion
 from neurorat.constants import DEFAULT_PHYSICS, DEFAULT_REWARDS, MODE_LABELS, STAGES
 from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
 from neurorat.experiments.plus_maze_records import plus_maze_schema
+from neurorat.lesion import Lesion
 from neurorat.recording import json_attr, provenance
 
 MIN_LANES = 2
@@ -83,6 +86,11 @@ class PlusMazeExperiment:
     """The rat, its brain and the plus-maze protocol, compiled once.
 
     ``run(seed, lesion)`` gives one recording; ``run_batch(seeds, lesions)`` vmaps over both.
+    A lesion may set parameters too (``"amygdala+motor.fap_duration=0.5"``, see
+    :meth:`check_lesion`); ``parameters`` (dotted path -> value, as listed by
+    :func:`~neurorat.agent.brain.brain_parameters`) and ``module_params``
+    (``motor=MotorParams(...)``) are the brain's own (:class:`~neurorat.agent.RatBrain`);
+    ``brain.*`` paths change ``config``.
     """
 
     def __init__(
@@ -91,9 +99,12 @@ class PlusMazeExperiment:
         protocol: PlusMazeProtocol = PlusMazeProtocol(),
         config: BrainConfig | None = None,
         maze: Maze | None = None,
+        *,
+        parameters=None,
         **module_params,
     ):
         config = BrainConfig() if config is None else config
+        config = configured(config, brain_parameters(config).check(parameters))
         self.protocol = protocol
         self.physics = physics
         self.env = PlusMaze(
@@ -103,7 +114,9 @@ class PlusMazeExperiment:
             control_dt=config.control_dt,
             shuffle_rewards=True,
         )
-        self.brain = RatBrain(config, robot=self.env.maze.robot, **module_params)
+        self.brain = RatBrain(
+            config, robot=self.env.maze.robot, parameters=parameters, **module_params
+        )
         landmarks = [lm.name for lm in self.env.maze.landmarks]
         self.schema = plus_maze_schema(self.brain.circuit, protocol.total, landmarks)
         """What a run records (:mod:`neurorat.experiments.plus_maze_records` and the brain's
@@ -225,12 +238,16 @@ class PlusMazeExperiment:
         return {k: v[:n] for k, v in records.items()}
 
     def check_lesion(self, lesion):
-        """``lesion`` resolved against the brain's circuit and checked against the protocol's
-        length (a window that would never act is refused, see
-        :func:`neurorat.lesion.check_windows`): a :class:`~neurorat.circuits.ResolvedLesion`;
-        raises :class:`~neurorat.LesionError`."""
-        steps = int(self.protocol.total)
-        return self.brain.resolve(lesion, steps=steps, what="the plus-maze protocol")
+        """``lesion`` parsed and checked against the brain's names, its parameters (a term
+        ``path=value`` sets a parameter for the run; a static one is refused, see
+        :func:`~neurorat.agent.brain.check_condition`) and the protocol's length (a window that
+        would never act is refused, see :func:`neurorat.lesion.check_windows`); raises
+        :class:`~neurorat.LesionError`. A resolved lesion passes through."""
+        if isinstance(lesion, ResolvedLesion):
+            return lesion
+        lesion = Lesion.parse(lesion)
+        self.brain.resolve(lesion, steps=int(self.protocol.total), what="the plus-maze protocol")
+        return lesion
 
     def run(
         self,
@@ -318,7 +335,7 @@ class PlusMazeExperiment:
             coords["condition"] = [str(x) for x in lesions]
             coords["seed"] = seeds
         ds = schema.annotate(xr.Dataset(data, coords=coords))
-        used = [self.brain.resolve(x).parameter_values() for x in lesions]
+        used = [self.brain.parameter_values(x) for x in lesions]
         ds.attrs.update(
             dt=dt,
             physics=self.physics,

@@ -140,7 +140,11 @@ RECORDING = Schema(
         Attr("physics", "the physics backend (`kinematic` or `brax`)"),
         Attr("lesion", "the lesion string (a JSON list of them for a batch)"),
         Attr("seed", "the seed (a JSON list for a batch)"),
-        Attr("parameters", "JSON of the circuit parameters used (per condition for a batch)"),
+        Attr(
+            "parameters",
+            "JSON: every parameter path of the brain (docs/brain.md) and the value the run used, "
+            'e.g. `"motor.fap_duration": 0.4` (per condition for a batch)',
+        ),
         Attr("protocol", "JSON: steps per stage and whether pre-training is rewarded"),
         Attr("brain", "JSON of `BrainConfig`"),
         Attr(

@@ -147,6 +147,14 @@ class StudyProtocol:
                                            what=f"the {self.name} protocol")  # fmt: skip
         return cache[lesion]
 
+    def settings(self, lesion: Lesion) -> dict:
+        """The parameters a condition sets (its ``path=value`` terms), path -> value."""
+        return dict(self.resolve(lesion).parameters)
+
+    def parameter_values(self, lesion: Lesion) -> dict:
+        """Every parameter a run of the condition ``lesion`` uses, path -> value (JSON)."""
+        return self.resolve(lesion).parameter_values()
+
 
 # ---------------------------------------------------------------------------------- plus maze
 PLUS_MAZE_KEY_METRICS = (
@@ -230,24 +238,59 @@ class PlusMazeStudy(StudyProtocol):
     )  # recall_order, pretraining_order, arm_reward: 12
 
     def __init__(self, physics: str, options=None):
+        from neurorat.agent.brain import BrainConfig, brain_circuit, brain_parameters
         from neurorat.experiments.plus_maze import PlusMazeProtocol
 
         self.physics = physics
         defaults = dataclasses.asdict(PlusMazeProtocol())
         self.options = _check_options(options, defaults, self.name)
-        self.experiment = _plus_maze_experiment(physics, tuple(sorted(self.options.items())))
-        self.circuit = self.experiment.brain.circuit
-        self.dt = float(self.experiment.env.control_dt)
-        self.steps_per_run = int(self.experiment.protocol.total)
+        # conditions are checked against the brain's description; the experiment (its
+        # environment and compiled brain) is built when a batch first needs it
+        self.config = BrainConfig()
+        self.circuit = brain_circuit(self.config)
+        self.space = brain_parameters(self.config, self.circuit)
+        self.dt = float(self.config.control_dt)
+        self.steps_per_run = int(PlusMazeProtocol(**self.options).total)
         self._entries = None
 
+    @property
+    def experiment(self):
+        """The compiled closed loop (one per physics and stage lengths in a process)."""
+        return _plus_maze_experiment(self.physics, tuple(sorted(self.options.items())))
+
     def parameters(self) -> dict:
-        """The protocol's stage lengths, the brain configuration and the control step."""
+        """The protocol's stage lengths, the brain configuration, the control step and the
+        value of every brain parameter (path -> value) before the conditions' settings."""
         return {
             "protocol": dict(self.options),
-            "brain": dataclasses.asdict(self.experiment.brain.config),
+            "brain": dataclasses.asdict(self.config),
             "control_dt": self.dt,
+            "values": self.experiment.brain.parameter_values(),
         }
+
+    def _split(self, lesion: Lesion):
+        from neurorat.agent.brain import check_condition
+
+        return check_condition(lesion, self.config, circuit=self.circuit, space=self.space)
+
+    def validate_lesion(self, lesion: Lesion) -> None:
+        """Check a condition against the brain (names, parameter settings: a static parameter
+        is refused, since every condition shares one compile) and the run length."""
+        self.resolve(lesion)
+
+    def resolve(self, lesion):
+        """The condition's circuit terms (its parameter settings split off and checked),
+        resolved once against the brain's circuit and the run length."""
+        return super().resolve(self._split(lesion)[0])
+
+    def settings(self, lesion: Lesion) -> dict:
+        """The parameters a condition sets, by declared path (``dopamine`` gives
+        ``dorsal.dopamine`` and ``ventral.dopamine``)."""
+        return {k: _plain(v) for k, v in self._split(lesion)[1].items()}
+
+    def parameter_values(self, lesion: Lesion) -> dict:
+        """Every brain parameter a run of the condition uses (path -> value)."""
+        return self.experiment.brain.parameter_values(lesion)
 
     def prepare(self, lesions) -> None:
         """Size the lesion gain table for every lesion of the study (one compile)."""
@@ -258,8 +301,8 @@ class PlusMazeStudy(StudyProtocol):
         """One vmapped closed-loop batch; metrics from each run's own Dataset."""
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
 
-        exp = self.experiment
-        pairs = [(self.resolve(lesion), seed) for lesion, seed in pairs]
+        exp = self.experiment  # conditions keep their parameter settings: the brain applies them
+        pairs = [(Lesion.parse(lesion), seed) for lesion, seed in pairs]
         records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
         results = []
         for i, (lesion, seed) in enumerate(pairs):
@@ -414,6 +457,11 @@ class SelectionStudy(StudyProtocol):
                 recording = _strip(ds.isel(condition=i, drop=True))
             results.append({"metrics": metrics, "extra": {}, "recording": recording})
         return results
+
+
+def _plain(value):
+    array = np.asarray(value)
+    return array.tolist() if array.ndim else array.item()
 
 
 def _strip(ds: xr.Dataset) -> xr.Dataset:

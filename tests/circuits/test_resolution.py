@@ -39,10 +39,10 @@ def test_terms_map_to_their_targets(rat):
         "stn=0.5": ("dorsal.stn", "ventral.stn"),
         "gpe->stn": ("dorsal.gpe->dorsal.stn", "ventral.gpe->ventral.stn"),
         "hippocampus": ("place_cells",),
-        "dopamine=0.05": ("dopamine",),
+        "dopamine=0.05": ("dorsal.dopamine", "ventral.dopamine"),
         "vision@1:2": ("vision",),
     }
-    assert r.parameters == {"dopamine": 0.05} and r.windowed
+    assert r.parameters == {"dorsal.dopamine": 0.05, "ventral.dopamine": 0.05} and r.windowed
     assert r.gains()["ventral.stn"] == 0.5 and r.gains()["vision"] == 0.0
     table = r.table()
     row = rat.lesion_targets.index("vision")
