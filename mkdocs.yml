@@ -46,6 +46,7 @@ markdown_extensions:
 
 nav:
   - Home: index.md
+  - Architecture: architecture.md
   - Getting started: getting-started.md
   - Tutorial: tutorial.md
   - The rat's brain: brain.md
