@@ -3,7 +3,10 @@
 - Stimulus values: lit lights carry a pre-conditioned value (the paper's setup, sec. 4).
 - Place values: whenever reward arrives, the active place cells become associated with it,
   with a strength set by the size of the reward (``value = reward / reward_max``, kept at the
-  largest value seen: repeated rewards of the same size do not inflate it).
+  largest value seen: repeated rewards of the same size do not inflate it). The association is
+  the plastic projection ``place_cells->amygdala`` of the brain's circuit (:data:`PLACE_VALUE`,
+  rule :func:`association_rule`): its weights live in the circuit state, and it can be
+  lesioned, its learning switched off in a window, and its weights recorded.
 - The value of a stimulus seen from afar is its stimulus value plus the value of the place it is
   recognised as belonging to (hippocampal distal recognition), and is assigned to the
   egocentric direction in which the stimulus is perceived.
@@ -11,10 +14,9 @@
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass
+from neurorat.circuits.plasticity.reward_max import RewardMax
 from neurorat.parameters import field, parameter_set
 
 
@@ -41,34 +43,30 @@ class AmygdalaParams:
     )  # fmt: skip
 
 
-@pytree_dataclass
-class AmygdalaState:
-    """Place-value association weights (N,) from the place cells."""
-
-    place_value: jax.Array
+PLACE_VALUE = "place_cells->amygdala"
+"""The plastic projection carrying the place-value association (its weights, one row over the
+place cells, are the value learnt for each place)."""
 
 
-def naive_amygdala(capacity: int) -> AmygdalaState:
-    """No place value learnt yet (only the pre-conditioned light value)."""
-    return AmygdalaState(place_value=jnp.zeros(capacity))
+def association_rule() -> RewardMax:
+    """The place-value learning rule: a reward-gated maximum over the active place cells (output
+    at least half the peak), :class:`~neurorat.circuits.plasticity.RewardMax`."""
+    return RewardMax(active_fraction=0.5)
 
 
-def learn(params: AmygdalaParams, state: AmygdalaState, reward, place_cells) -> AmygdalaState:
-    """Associate the active places with a reward of size ``reward`` (no-op without reward)."""
-    strength = jnp.clip(reward / params.reward_max, 0.0, 1.0)
-    peak = jnp.maximum(jnp.max(place_cells), 1e-6)
-    active = place_cells >= 0.5 * peak  # the places active here, not every faint match
-    candidate = jnp.where(active, strength * place_cells / peak, 0.0)
-    value = jnp.where(reward > 0, jnp.maximum(state.place_value, candidate), state.place_value)
-    return AmygdalaState(place_value=value)
+def reward_strength(params: AmygdalaParams, reward, gain):
+    """The rule's third factor: the reward sensed this step times the amygdala's output ``gain``
+    (a silenced amygdala learns nothing), in units of ``reward_max``."""
+    return (reward * gain) / params.reward_max
 
 
-def stimulus_values(params: AmygdalaParams, state: AmygdalaState, stim, recognition, gain):
+def stimulus_values(params: AmygdalaParams, place_value, stim, recognition, gain):
     """Value (5,) of each visible stimulus: pre-conditioned light value plus the value of the
     place it is best recognised at (max over places of recognition x place value;
-    ``recognition`` (5, N), scaled by the hippocampal output ``gain``: a silenced hippocampus
-    recognises nothing)."""
-    place = gain * params.place_gain * jnp.max(recognition * state.place_value[None, :], axis=-1)
+    ``place_value`` (N,): the weights of :data:`PLACE_VALUE` as the amygdala reads them,
+    lesion gain applied; ``recognition`` (5, N), scaled by the hippocampal output ``gain``: a
+    silenced hippocampus recognises nothing)."""
+    place = gain * params.place_gain * jnp.max(recognition * place_value[None, :], axis=-1)
     base = jnp.full(stim.lit.shape, params.lit_value).at[-1].set(params.centre_value)
     lit = stim.visible & stim.lit
     return jnp.where(lit, base + place.at[-1].set(0.0), 0.0)

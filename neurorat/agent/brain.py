@@ -7,13 +7,24 @@ Data flow of one control step (``RatBrain.step``)::
             dorsal basal ganglia (4 fixed action patterns), ventral basal ganglia
             (8 orienting sectors + the high-gain dorsal override)]
         -> selection (dis-inhibition) -> motor processing -> wheel speeds
+        -> [circuit, learning phase: place_cells->amygdala learns from the reward]
 
 Every module's output is a named population of one :class:`~neurorat.circuits.Circuit`
 (recordable and lesionable by name: ``"amygdala"``, ``"place_cells"``, ``"ventral.stn"``,
 ``"stn"`` for both basal ganglia, ``"amygdala->ventral_salience"``...). The parts that are
-algorithms rather than rate dynamics (place-cell recruitment, association learning, sector
-pooling) compute the inputs of those populations and read their (lesioned) outputs, so a
+algorithms rather than rate dynamics (place-cell recruitment, the place-stimulus associations,
+sector pooling) compute the inputs of those populations and read their (lesioned) outputs, so a
 lesion acts on everything downstream of what it silences.
+
+The place-value association is a plastic projection of the circuit, ``place_cells->amygdala``
+(rule :class:`~neurorat.circuits.plasticity.RewardMax`, modulator the input ``reward_size``):
+its weights (one row over the place cells) are the value of each place; the amygdala reads them
+(lesion-scaled) to value the stimuli in view, and they drive ``place_reward``, the value of the
+place the rat is at. It learns once per control step, from the settled place-cell output, in a
+learning phase after the control step's substeps: one more circuit step whose only kept result
+is the learnt weights (``reward_size`` is given to that step alone, so the substeps learn
+nothing). ``place_cells->amygdala`` lesions the association while the place cells fire;
+``learning(place_cells->amygdala)@0:300steps`` stops its learning in a window.
 """
 
 from __future__ import annotations
@@ -39,6 +50,7 @@ from neurorat.circuits import (
     resolve_lesion,
 )
 from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia
+from neurorat.circuits.compiler import WEIGHTS_PREFIX
 from neurorat.circuits.resolution import ResolvedLesion, parameter_names
 from neurorat.circuits.selection import CLOSELY_FOUGHT_FRACTION, DISINHIBITION_FRACTION
 from neurorat.parameters import ParameterError, ParameterSpace, ParameterSpec, field, parameter_set
@@ -74,10 +86,15 @@ class BrainState:
     circuit: CircuitState
     path_integration: sensory.PathIntegration
     hippocampus: hip.HippocampalState
-    amygdala: amy.AmygdalaState
     motor: motor.MotorState
     battery: jax.Array
     key: jax.Array
+
+    @property
+    def place_value(self) -> jax.Array:
+        """The value learnt for each place (cell,): the weights of the plastic projection
+        ``place_cells->amygdala`` (its one row; batch dims kept)."""
+        return self.circuit.weights[amy.PLACE_VALUE][..., 0, :]
 
 
 _OVERRIDE = (
@@ -214,12 +231,14 @@ def brain_circuit(config: BrainConfig | None = None):
     c.add_input("visual_salience", sensory.N_SECTORS, dim="sector", coords=sensory.SECTORS)
     c.add_input("place_input", config.capacity, dim="cell")
     c.add_input("value", sensory.N_SECTORS, dim="sector")
+    c.add_input("reward_size", 1, dim="value_unit")
     c.add_population("touch", relay(3), area="sensory", dim="whisker")
     # Taste lingers ~0.5 s after a reward: the feeding impulse that holds the rat at the food.
     c.add_population("taste", relay(1, tau=0.5), area="sensory", dim="taste_unit")
     c.add_population("vision", relay(sensory.N_SECTORS), area="sensory", dim="sector")
     c.add_population("place_cells", relay(config.capacity), area="hippocampus", dim="cell")
     c.add_population("amygdala", relay(sensory.N_SECTORS), area="amygdala", dim="sector")
+    c.add_population("place_reward", relay(1), area="amygdala", dim="value_unit")
     c.add_population(
         "dorsal_salience",
         relay(4, tau=0.005),
@@ -239,6 +258,15 @@ def brain_circuit(config: BrainConfig | None = None):
     c.connect("visual_salience", "vision", 1.0)
     c.connect("place_input", "place_cells", 1.0)
     c.connect("value", "amygdala", 1.0)
+    # The place-value association (Koene et al. 2.1): learnt from reward, read by the amygdala.
+    c.connect(
+        "place_cells",
+        "place_reward",
+        pattern=np.zeros((1, config.capacity)),
+        name=amy.PLACE_VALUE,
+        rule=amy.association_rule(),
+        modulator="reward_size",
+    )
     # Dorsal channels: away from a wall on the right (right whisker), on the left, in front;
     # consume food (taste).
     c.connect(
@@ -416,13 +444,13 @@ class RatBrain:
         return max(self.resolve(x).entries for x in lesions)
 
     def initial_state(self, key) -> BrainState:
-        """A naive brain: no place cells, no place values, path integration at the origin."""
+        """A naive brain: no place cells, no place values (the weights of
+        ``place_cells->amygdala`` are zero), path integration at the origin."""
         k_circuit, k_brain = jax.random.split(key)
         return BrainState(
             circuit=self.compiled.initial_state(k_circuit),
             path_integration=sensory.start_path_integration(),
             hippocampus=hip.empty_map(hip.HippocampalParams(capacity=self.config.capacity)),
-            amygdala=amy.naive_amygdala(self.config.capacity),
             motor=motor.calm(),
             battery=jnp.zeros(()),
             key=k_brain,
@@ -460,8 +488,10 @@ class RatBrain:
             params.hippocampus, state.hippocampus, codes, code_valid
         )
 
-        # amygdala: values of the stimuli in view, pooled into direction sectors
-        values = amy.stimulus_values(params.amygdala, state.amygdala, stim, recognition, pc_gain)
+        # amygdala: values of the stimuli in view (from the learnt place values, as the
+        # lesioned projection carries them), pooled into direction sectors
+        place_value = state.place_value * gains[self._index[amy.PLACE_VALUE]]
+        values = amy.stimulus_values(params.amygdala, place_value, stim, recognition, pc_gain)
         innate = sensory.innate_salience(params.sensory, stim, obs.centre_floor)
 
         inputs = {
@@ -495,8 +525,15 @@ class RatBrain:
             params.hippocampus, hippocampus, place_cells, codes, code_valid, stim
         )
         pi = sensory.PathIntegration(position, pi.heading, pi.aligned)
-        amygdala_gain = gains[self._index["amygdala"]]
-        amygdala = amy.learn(params.amygdala, state.amygdala, reward * amygdala_gain, place_cells)
+        # learning phase: place_cells->amygdala learns from the settled place-cell output and
+        # this step's reward; only the learnt weights of this extra circuit step are kept
+        strength = amy.reward_strength(params.amygdala, reward, gains[self._index["amygdala"]])
+        learnt, _ = self._step(
+            params.circuit, circuit_state, {**inputs, "reward_size": strength[None]}
+        )
+        circuit_state = dataclasses.replace(
+            circuit_state, weights=learnt.weights, traces=learnt.traces
+        )
 
         # selection is dis-inhibition of the output nuclei
         gpi_d, gpi_v = out["dorsal.gpi"], out["ventral.gpi"]
@@ -529,9 +566,9 @@ class RatBrain:
             robot.max_wheel_speed,
         )
 
-        new = BrainState(circuit_state, pi, hippocampus, amygdala, motor_state, obs.battery, key)
+        new = BrainState(circuit_state, pi, hippocampus, motor_state, obs.battery, key)
         record = {
-            **{k: v for k, v in out.items()},
+            **{k: v for k, v in out.items() if not k.startswith(WEIGHTS_PREFIX)},
             "wheels": wheels,
             "mode": mode,
             "clean_selection": clean,

@@ -101,8 +101,9 @@ _VARIABLES = (
     _v("place_estimate", ("cell", "xy"), "m",
        "the place stored with each cell (path-integration frame)", "final.hippocampus.place",
        always=True),
-    _v("place_value", ("cell",), "1", "the value the amygdala associated with each place",
-       "final.amygdala.place_value", always=True),
+    _v("place_value", ("cell",), "1", "the value the amygdala associated with each place: the "
+       "learnt weights of the plastic projection place_cells->amygdala at the end of the run",
+       "final.place_value", always=True),
     _v("place_has_stimulus", ("cell",), "", "the cell stores a place-stimulus association",
        "final.hippocampus.has_stimulus", "bool", True),
 )
@@ -121,6 +122,7 @@ RECORDING = Schema(
         Dim("ventral_channel", "the 8 sectors and `dorsal_override`"),
         Dim("cell", "place-cell slots"),
         Dim("taste_unit", "the taste relay"),
+        Dim("value_unit", "the value of the current place (`place_reward`, `reward_size`)"),
         Dim("copy_unit", "the high-gain dorsal copy (`dorsal_copy`)"),
         Dim("landmark", "the external landmarks, in `Maze.landmarks` order"),
         Dim(

@@ -132,14 +132,26 @@ def test_place_cells_recruit_then_match_then_correct_drift():
 
 def test_amygdala_associates_reward_size_with_active_places():
     p = amy.AmygdalaParams()
-    state = amy.naive_amygdala(4)
+    rule = amy.association_rule()
+
+    def learn(weights, reward, cells):
+        m = amy.reward_strength(p, jnp.asarray(reward), 1.0)[None]
+        return rule.update(weights, cells, None, m, 0.01, ())[0]
+
+    weights = jnp.zeros((1, 4))
     cells = jnp.array([1.0, 0.6, 0.2, 0.0])
-    state = amy.learn(p, state, jnp.array(0.0), cells)
-    assert float(state.place_value.sum()) == 0.0  # no reward, no learning
-    state = amy.learn(p, state, jnp.array(3.5), cells)
-    np.testing.assert_allclose(state.place_value, [0.5, 0.3, 0.0, 0.0], atol=1e-6)
-    state = amy.learn(p, state, jnp.array(7.0), jnp.array([0.0, 0.0, 0.0, 1.0]))
-    assert float(state.place_value[3]) == pytest.approx(1.0)
+    weights = learn(weights, 0.0, cells)
+    assert float(weights.sum()) == 0.0  # no reward, no learning
+    weights = learn(weights, 3.5, cells)
+    np.testing.assert_allclose(weights[0], [0.5, 0.3, 0.0, 0.0], atol=1e-6)
+    weights = learn(weights, 7.0, jnp.array([0.0, 0.0, 0.0, 1.0]))
+    assert float(weights[0, 3]) == pytest.approx(1.0)
+    np.testing.assert_allclose(weights[0, :2], [0.5, 0.3], atol=1e-6)  # the max is kept
+    # a silenced amygdala (gain 0) learns nothing
+    assert float(learn(jnp.zeros((1, 4)), 7.0, cells).sum()) > 0
+    m = amy.reward_strength(p, jnp.asarray(7.0), 0.0)[None]
+    assert float(rule.update(jnp.zeros((1, 4)), cells, None, m, 0.01, ())[0].sum()) == 0.0
+    state = weights[0]
     # a lit stimulus recognised at place 3 gets the largest value; an unlit one none
     stim = sensory.Stimuli(
         jnp.zeros(5), jnp.ones(5), jnp.ones(5, bool), jnp.array([True, True, False, False, True])

@@ -81,7 +81,7 @@ def test_static_parameters_rebuild_the_brain():
     assert small.config == BrainConfig(capacity=16, override_gain=5.0)
     assert small.circuit.populations["place_cells"].n == 16
     assert small.params().hippocampus.capacity == 16
-    assert small.initial_state(jax.random.PRNGKey(0)).amygdala.place_value.shape == (16,)
+    assert small.initial_state(jax.random.PRNGKey(0)).place_value.shape == (16,)
     with pytest.raises(ParameterError, match="'brain.capacity' is set twice"):
         RatBrain(parameters={"hippocampus.capacity": 16, "brain.capacity": 32})
 
