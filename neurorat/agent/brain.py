@@ -582,6 +582,7 @@ class RatBrain:
             "recruited": recruited,
             "corrected": corrected,
             "reward_sensed": reward,
+            "learnt_place_value": new.place_value,
         }
         return new, wheels, record
 

@@ -75,6 +75,9 @@ _VARIABLES = (
     _v("pi_position", T + ("xy",), "m",
        "path-integration estimate of position (path-integration frame)", "brain.pi_position"),
     _v("pi_heading", T, "rad", "path-integration heading", "brain.pi_heading"),
+    _v("learnt_place_value", T + ("cell",), "1",
+       "the weights of the plastic projection place_cells->amygdala after the step (the value "
+       "learnt for each place so far)", "brain.learnt_place_value"),
     # what the brain sensed at the step
     _v("sensor_whiskers", T + ("whisker",), "1", "whisker touch salience in [0, 1]",
        "obs.whiskers"),
