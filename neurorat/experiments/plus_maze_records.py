@@ -75,6 +75,9 @@ _VARIABLES = (
     _v("pi_position", T + ("xy",), "m",
        "path-integration estimate of position (path-integration frame)", "brain.pi_position"),
     _v("pi_heading", T, "rad", "path-integration heading", "brain.pi_heading"),
+    _v("learnt_place_value", T + ("cell",), "1",
+       "the weights of the plastic projection place_cells->amygdala after the step (the value "
+       "learnt for each place so far)", "brain.learnt_place_value"),
     # what the brain sensed at the step
     _v("sensor_whiskers", T + ("whisker",), "1", "whisker touch salience in [0, 1]",
        "obs.whiskers"),
@@ -101,8 +104,9 @@ _VARIABLES = (
     _v("place_estimate", ("cell", "xy"), "m",
        "the place stored with each cell (path-integration frame)", "final.hippocampus.place",
        always=True),
-    _v("place_value", ("cell",), "1", "the value the amygdala associated with each place",
-       "final.amygdala.place_value", always=True),
+    _v("place_value", ("cell",), "1", "the value the amygdala associated with each place: the "
+       "learnt weights of the plastic projection place_cells->amygdala at the end of the run",
+       "final.place_value", always=True),
     _v("place_has_stimulus", ("cell",), "", "the cell stores a place-stimulus association",
        "final.hippocampus.has_stimulus", "bool", True),
 )
@@ -121,6 +125,7 @@ RECORDING = Schema(
         Dim("ventral_channel", "the 8 sectors and `dorsal_override`"),
         Dim("cell", "place-cell slots"),
         Dim("taste_unit", "the taste relay"),
+        Dim("value_unit", "the value of the current place (`place_reward`, `reward_size`)"),
         Dim("copy_unit", "the high-gain dorsal copy (`dorsal_copy`)"),
         Dim("landmark", "the external landmarks, in `Maze.landmarks` order"),
         Dim(
