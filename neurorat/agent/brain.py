@@ -59,6 +59,7 @@ from neurorat.parameters import values as declared_values
 from neurorat.populations import LeakyIntegrator, Ramp
 
 FIXED_ACTIONS = motor.FIXED_ACTIONS
+PLACE_MAP = hip.PLACE_MAP
 ORIENTING = (*sensory.SECTORS, "dorsal_override")
 WHISKERS = ("left", "right", "front")
 
@@ -229,7 +230,7 @@ def brain_circuit(config: BrainConfig | None = None):
     c.add_input("whiskers", 3, dim="whisker", coords=WHISKERS)
     c.add_input("reward", 1, dim="taste_unit")
     c.add_input("visual_salience", sensory.N_SECTORS, dim="sector", coords=sensory.SECTORS)
-    c.add_input("place_input", config.capacity, dim="cell")
+    c.add_input("parahippocampus", 4, dim="configuration")
     c.add_input("value", sensory.N_SECTORS, dim="sector")
     c.add_input("reward_size", 1, dim="value_unit")
     c.add_population("touch", relay(3), area="sensory", dim="whisker")
@@ -256,7 +257,18 @@ def brain_circuit(config: BrainConfig | None = None):
     c.connect("whiskers", "touch", 1.0)
     c.connect("reward", "taste", 10.0)
     c.connect("visual_salience", "vision", 1.0)
-    c.connect("place_input", "place_cells", 1.0)
+    # Place-cell recruitment (Koene et al. 2.1): the place cells read the parahippocampal
+    # configuration with a Gaussian match of the stored ones (the weights, one row per cell);
+    # a configuration matching none recruits a new cell (learnt in the learning phase).
+    c.connect(
+        "parahippocampus",
+        "place_cells",
+        pattern=np.zeros((config.capacity, 4)),
+        name=PLACE_MAP,
+        rule=hip.recruitment_rule(hip.HippocampalParams(capacity=config.capacity)),
+        transfer="gaussian_match",
+        width=hip.HippocampalParams().place_width,
+    )
     c.connect("value", "amygdala", 1.0)
     # The place-value association (Koene et al. 2.1): learnt from reward, read by the amygdala.
     c.connect(
@@ -408,8 +420,11 @@ class RatBrain:
         lesion, settings = self._resolve(lesion, parameters)
         m = self._module_params(settings)
         circuit = {p: v for p, v in settings.items() if p in self.circuit.parameters}
+        circuit_params = self.compiled.params(self.resolve(lesion), entries=entries, **circuit)
+        # the recruitment rule reads the hippocampal thresholds of this run
+        rules = {**circuit_params.rules, PLACE_MAP: hip.recruitment_rule(m["hippocampus"])}
         return BrainParams(
-            circuit=self.compiled.params(self.resolve(lesion), entries=entries, **circuit),
+            circuit=dataclasses.replace(circuit_params, rules=rules),
             sensory=m["sensory"],
             parahippocampus=m["parahippocampus"],
             hippocampus=m["hippocampus"],
@@ -483,7 +498,6 @@ class RatBrain:
         # parahippocampus and hippocampus
         place_code, place_valid = php.place_code(params.parahippocampus, vision)
         codes, code_valid = php.stimulus_code(vision, stim.direction, stim.visible)
-        activity = hip.place_match(params.hippocampus, state.hippocampus, place_code, place_valid)
         recognition = hip.distal_recognition(
             params.hippocampus, state.hippocampus, codes, code_valid
         )
@@ -498,25 +512,39 @@ class RatBrain:
             "whiskers": sensory.touch_salience(obs.whiskers),
             "reward": sensory.reward_salience(params.sensory, reward)[None],
             "visual_salience": sensory.pool_sectors(stim.direction, innate),
-            "place_input": activity,
+            "parahippocampus": jnp.where(place_valid, place_code, 0.0),
             "value": sensory.pool_sectors(stim.direction, values),
         }
 
         def substep(circuit_state, _):
-            return self._step(params.circuit, circuit_state, inputs)[0], None
+            # nothing is learnt in the substeps: the weights are those of the control step's start
+            new = self._step(params.circuit, circuit_state, inputs)[0]
+            return dataclasses.replace(new, weights=state.circuit.weights), None
 
         # the inputs are held over the control step; only the last substep's outputs are read
         circuit_state, _ = jax.lax.scan(substep, state.circuit, None, length=cfg.substeps - 1)
         circuit_state, out = self._step(params.circuit, circuit_state, inputs)
+        circuit_state = dataclasses.replace(circuit_state, weights=state.circuit.weights)
 
-        # hippocampal mapping and association learning read the (lesioned) place-cell output
+        # learning phase: parahippocampus->place_cells recruits a cell for a novel configuration,
+        # place_cells->amygdala learns from the settled place-cell output and this step's
+        # reward; only the learnt weights of this extra circuit step are kept
+        strength = amy.reward_strength(params.amygdala, reward, gains[self._index["amygdala"]])
+        learnt, _ = self._step(
+            params.circuit, circuit_state, {**inputs, "reward_size": strength[None]}
+        )
+        circuit_state = dataclasses.replace(
+            circuit_state, weights=learnt.weights, traces=learnt.traces
+        )
+
+        # hippocampal mapping (the place of a newly recruited cell, drift correction) and the
+        # stimulus association read the stored configurations and the (lesioned) place cells
         place_cells = out["place_cells"]
         hippocampus, position, recruited, corrected = hip.map_place(
             params.hippocampus,
             state.hippocampus,
-            place_code,
+            learnt.weights[hip.PLACE_MAP],
             place_valid,
-            activity,
             place_cells,
             pi.position,
             state.circuit.step // cfg.substeps,
@@ -525,15 +553,6 @@ class RatBrain:
             params.hippocampus, hippocampus, place_cells, codes, code_valid, stim
         )
         pi = sensory.PathIntegration(position, pi.heading, pi.aligned)
-        # learning phase: place_cells->amygdala learns from the settled place-cell output and
-        # this step's reward; only the learnt weights of this extra circuit step are kept
-        strength = amy.reward_strength(params.amygdala, reward, gains[self._index["amygdala"]])
-        learnt, _ = self._step(
-            params.circuit, circuit_state, {**inputs, "reward_size": strength[None]}
-        )
-        circuit_state = dataclasses.replace(
-            circuit_state, weights=learnt.weights, traces=learnt.traces
-        )
 
         # selection is dis-inhibition of the output nuclei
         gpi_d, gpi_v = out["dorsal.gpi"], out["ventral.gpi"]

@@ -28,9 +28,14 @@ import jax
 import jax.numpy as jnp
 
 from neurorat._pytree import pytree_dataclass
+from neurorat.circuits.plasticity import Recruitment
 from neurorat.parameters import field, parameter_set
 
 _NONE_GIVEN = "our choice: Koene et al. give no thresholds"
+
+PLACE_MAP = "parahippocampus->place_cells"
+"""The plastic projection whose weights are the stored place configurations (one row per cell;
+rule :func:`recruitment_rule`, transfer ``"gaussian_match"``)."""
 
 
 @parameter_set
@@ -89,10 +94,10 @@ class HippocampalParams:
 
 @pytree_dataclass
 class HippocampalState:
-    """Stored place cells: configuration (N, 4), place (N, 2) in the path-integration frame,
-    recruited flags (N,), the stimulus code (N, 4) associated with each place, and counters."""
+    """The place cells' algorithmic side: place (N, 2) in the path-integration frame, recruited
+    flags (N,: the rows of :data:`PLACE_MAP` occupied), the stimulus code (N, 4) associated with
+    each place, and counters. The stored configurations are the weights of :data:`PLACE_MAP`."""
 
-    configuration: jax.Array
     place: jax.Array
     recruited: jax.Array
     stimulus_code: jax.Array
@@ -105,7 +110,6 @@ def empty_map(params: HippocampalParams) -> HippocampalState:
     """No place cell recruited yet."""
     n = params.capacity
     return HippocampalState(
-        configuration=jnp.zeros((n, 4)),
         place=jnp.zeros((n, 2)),
         recruited=jnp.zeros(n, bool),
         stimulus_code=jnp.zeros((n, 4)),
@@ -115,43 +119,41 @@ def empty_map(params: HippocampalParams) -> HippocampalState:
     )
 
 
-def place_match(params, state: HippocampalState, code: jax.Array, valid: jax.Array) -> jax.Array:
-    """Activity (N,) of every place cell: Gaussian match of the current configuration."""
-    d2 = jnp.sum((state.configuration - code[None, :]) ** 2, axis=-1)
-    activity = jnp.exp(-d2 / (2 * params.place_width**2))
-    return jnp.where(state.recruited & valid, activity, 0.0)
+def recruitment_rule(params: HippocampalParams) -> Recruitment:
+    """The learning rule of :data:`PLACE_MAP`: recruit a cell for a configuration whose best
+    match (tuning ``place_width``) is below ``recruit_threshold``,
+    :class:`~neurorat.circuits.plasticity.Recruitment`."""
+    return Recruitment(threshold=params.recruit_threshold, width=params.place_width)
 
 
 def map_place(
     params: HippocampalParams,
     state: HippocampalState,
-    code: jax.Array,
+    configuration: jax.Array,
     valid: jax.Array,
-    activity: jax.Array,
     output: jax.Array,
     pi_position: jax.Array,
     step: jax.Array,
 ):
-    """One mapping step: recruit, or correct drifted path integration.
+    """One mapping step: note the cell recruited this step, or correct drifted path integration.
 
-    ``activity`` is the raw match (deciding recruitment); ``output`` is the place cells'
+    ``configuration`` (N, 4) is the weights of :data:`PLACE_MAP` after this step's learning:
+    a row that is occupied now and was not before is a newly recruited cell, which stores the
+    path-integration place ``pi_position`` and the ``step``. ``output`` is the place cells'
     (possibly lesioned) output, the only thing downstream areas see: a silenced hippocampus
     corrects nothing. Returns (state, corrected path-integration position, recruited?,
     corrected?)."""
-    n_used = jnp.sum(state.recruited)
-    recruit = valid & (jnp.max(activity) < params.recruit_threshold) & (n_used < params.capacity)
-    slot = jnp.argmin(state.recruited)  # the first free slot
-    recruited = state.recruited.at[slot].set(state.recruited[slot] | recruit)
-    configuration = jnp.where(recruit, state.configuration.at[slot].set(code), state.configuration)
-    place = jnp.where(recruit, state.place.at[slot].set(pi_position), state.place)
-    recruited_at = jnp.where(recruit, state.recruited_at.at[slot].set(step), state.recruited_at)
+    new_cell = jnp.any(configuration != 0, axis=-1) & ~state.recruited
+    recruit = jnp.any(new_cell)
+    recruited = state.recruited | new_cell
+    place = jnp.where(new_cell[:, None], pi_position, state.place)
+    recruited_at = jnp.where(new_cell, step, state.recruited_at)
 
     best = jnp.argmax(output)
     far = jnp.linalg.norm(state.place[best] - pi_position) > params.drift_threshold
     correct = valid & (output[best] >= params.match_threshold) & far
     position = jnp.where(correct, state.place[best], pi_position)
     new = HippocampalState(
-        configuration=configuration,
         place=place,
         recruited=recruited,
         stimulus_code=state.stimulus_code,
@@ -184,7 +186,6 @@ def associate_stimulus(
     code = jnp.where(store, state.stimulus_code.at[cell].set(codes[which]), state.stimulus_code)
     has = jnp.where(store, state.has_stimulus.at[cell].set(True), state.has_stimulus)
     return HippocampalState(
-        configuration=state.configuration,
         place=state.place,
         recruited=state.recruited,
         stimulus_code=code,

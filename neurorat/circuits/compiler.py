@@ -236,8 +236,11 @@ def _make_step(d: CircuitDescription, dt: float, index: Mapping[str, int]):
                 for parameter, coefficient in p.modulation:
                     w = w * (1.0 + coefficient * params.parameters[parameter])
                 contribution = project(p.pattern, w, values[p.source], sizes[p.target])
-            else:  # they scale the matched output
-                contribution = gains[index[p.name]] * gaussian_match(w, values[p.source], p.width)
+            else:  # they scale the matched output; a rule that stores the patterns (Recruitment)
+                # carries the width in the parameters, so it may change run by run
+                rule = params.rules.get(p.name)
+                width = getattr(rule, "width", p.width)
+                contribution = gains[index[p.name]] * gaussian_match(w, values[p.source], width)
                 for parameter, coefficient in p.modulation:
                     contribution = contribution * (1.0 + coefficient * params.parameters[parameter])
             drive[p.target] = drive[p.target] + contribution

@@ -97,36 +97,40 @@ def test_parahippocampal_codes_do_not_depend_on_orientation():
 
 
 def test_place_cells_recruit_then_match_then_correct_drift():
+    from neurorat.circuits.projection import gaussian_match
+
     p = hip.HippocampalParams(capacity=8)
+    rule = hip.recruitment_rule(p)
     state = hip.empty_map(p)
     code = jnp.array([1.0, 0.0, 1.0, 1.0])
-    activity = hip.place_match(p, state, code, jnp.array(True))
-    assert float(activity.max()) == 0.0
+    empty = jnp.zeros((8, 4))
+    assert float(gaussian_match(empty, code, p.place_width).max()) == 0.0
+    stored, _ = rule.update(empty, code, None, None, 0.01, None)
     state, pos, recruited, corrected = hip.map_place(
-        p, state, code, jnp.array(True), activity, activity, jnp.array([0.5, 0.5]), 3
+        p, state, stored, jnp.array(True), jnp.zeros(8), jnp.array([0.5, 0.5]), 3
     )
     assert bool(recruited) and not bool(corrected) and int(state.recruited.sum()) == 1
     assert int(state.recruited_at[0]) == 3
     # same configuration again: a good match, no new cell
-    activity = hip.place_match(p, state, code, jnp.array(True))
+    activity = gaussian_match(stored, code, p.place_width)
     assert float(activity[0]) == pytest.approx(1.0)
+    again, _ = rule.update(stored, code, None, None, 0.01, None)
+    np.testing.assert_array_equal(np.asarray(again), np.asarray(stored))
     drifted = jnp.array([0.9, 0.5])  # path integration 0.4 m off the stored place
     state2, pos, recruited, corrected = hip.map_place(
-        p, state, code, jnp.array(True), activity, activity, drifted, 4
+        p, state, again, jnp.array(True), activity, drifted, 4
     )
     assert not bool(recruited) and bool(corrected)
     np.testing.assert_allclose(np.asarray(pos), [0.5, 0.5])
     # a silenced place-cell output corrects nothing
     _, pos, _, corrected = hip.map_place(
-        p, state, code, jnp.array(True), activity, 0.0 * activity, drifted, 4
+        p, state, again, jnp.array(True), 0.0 * activity, drifted, 4
     )
     assert not bool(corrected)
     np.testing.assert_allclose(np.asarray(pos), np.asarray(drifted))
-    # without both landmarks in view, nothing is recruited
-    activity = hip.place_match(p, state, code, jnp.array(False))
-    _, _, recruited, _ = hip.map_place(
-        p, state, code + 5.0, jnp.array(False), activity, activity, drifted, 5
-    )
+    # without both landmarks in view (an all-zero configuration), nothing is recruited
+    hidden, _ = rule.update(stored, jnp.zeros(4), None, None, 0.01, None)
+    _, _, recruited, _ = hip.map_place(p, state, hidden, jnp.array(False), jnp.zeros(8), drifted, 5)
     assert not bool(recruited)
 
 

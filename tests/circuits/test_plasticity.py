@@ -187,8 +187,9 @@ def test_recruitment_fills_rows_in_order_only_when_novel():
 
 @pytest.mark.parametrize("capacity", [16, 64])
 def test_recruitment_stores_what_the_hippocampal_map_stores(capacity):
-    """The rule recruits exactly as :func:`neurorat.agent.hippocampus.map_place` does (an
-    all-zero pattern standing for an invalid place code), so it can replace it."""
+    """The rule recruits as the hippocampal map of Koene et al. does (a new cell in the first
+    free slot when the best Gaussian match is below the threshold; an all-zero pattern standing
+    for an invalid place code), checked against a plain reference loop."""
     from neurorat.agent import hippocampus as hip
 
     rng = np.random.default_rng(3)
@@ -196,18 +197,16 @@ def test_recruitment_stores_what_the_hippocampal_map_stores(capacity):
     codes[10:14] = codes[9] + 0.01  # revisits: no recruitment
     codes[20] = 0.0  # landmarks hidden: no place code
     params = hip.HippocampalParams(capacity=capacity)
-    state = hip.empty_map(params)
-    for k, code in enumerate(codes):
-        valid = jnp.asarray(bool(np.any(code != 0)))
-        activity = hip.place_match(params, state, jnp.asarray(code), valid)
-        state, *_ = hip.map_place(params, state, jnp.asarray(code), valid, activity, activity,
-                                  jnp.zeros(2), jnp.asarray(k))  # fmt: skip
+    stored, n = np.zeros((capacity, 4), np.float32), 0
+    for code in codes:
+        match = np.exp(-np.sum((stored[:n] - code) ** 2, axis=-1) / (2 * params.place_width**2))
+        best = match.max() if n else 0.0
+        if np.any(code != 0) and best < params.recruit_threshold and n < capacity:
+            stored[n], n = code, n + 1
     ds = nr.simulate(recruiting(capacity, params.place_width, params.recruit_threshold),
                      {"pattern": codes}, DT, record=["weights:pattern->cells"])  # fmt: skip
-    np.testing.assert_array_equal(
-        ds["weights:pattern->cells"].values[-1], np.asarray(state.configuration, np.float32)
-    )
-    recruited = int(np.sum(state.recruited))
+    np.testing.assert_array_equal(ds["weights:pattern->cells"].values[-1], stored)
+    recruited = n
     assert recruited == capacity if capacity < 55 else 3 < recruited < 55  # full / revisits
 
 
