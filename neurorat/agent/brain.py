@@ -7,14 +7,21 @@ Data flow of one control step (``RatBrain.step``)::
             dorsal basal ganglia (4 fixed action patterns), ventral basal ganglia
             (8 orienting sectors + the high-gain dorsal override)]
         -> selection (dis-inhibition) -> motor processing -> wheel speeds
-        -> [circuit, learning phase: place_cells->amygdala learns from the reward]
+        -> [circuit, learning phase: parahippocampus->place_cells recruits,
+            place_cells->amygdala learns from the reward]
 
 Every module's output is a named population of one :class:`~neurorat.circuits.Circuit`
 (recordable and lesionable by name: ``"amygdala"``, ``"place_cells"``, ``"ventral.stn"``,
 ``"stn"`` for both basal ganglia, ``"amygdala->ventral_salience"``...). The parts that are
-algorithms rather than rate dynamics (place-cell recruitment, the place-stimulus associations,
-sector pooling) compute the inputs of those populations and read their (lesioned) outputs, so a
-lesion acts on everything downstream of what it silences.
+still algorithms rather than rate dynamics (the place estimates and drift correction of the
+hippocampal map, the place-stimulus associations, sector pooling) compute the inputs of those
+populations and read their (lesioned) outputs, so a lesion acts on everything downstream of what
+it silences.
+
+Place-cell recruitment is the plastic projection ``parahippocampus->place_cells`` (rule
+:class:`~neurorat.circuits.plasticity.Recruitment`, transfer ``gaussian_match``): its weights are
+the stored place configurations, and a configuration that matches none is stored in the next
+free row. It learns in the same learning phase as the place values (below).
 
 The place-value association is a plastic projection of the circuit, ``place_cells->amygdala``
 (rule :class:`~neurorat.circuits.plasticity.RewardMax`, modulator the input ``reward_size``):
