@@ -21,7 +21,9 @@ vmaps over seeds and lesions.
 from __future__ import annotations
 
 import dataclasses
+import os
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import jax
@@ -46,9 +48,14 @@ ONE_KERNEL_LANES = 64
 """A study's batch (``full=False``) runs the closed loop as one CPU kernel
 (:func:`neurorat._kernels.one_kernel`: bit-identical results, about 2x the throughput at 2 to 64
 lanes on 2 cores, ``docs/benchmarks.md``) over groups of at most this many lanes, one group
-after another: a kernel over 256 lanes no longer fits the cache and runs at under half the
-speed of one over 64. A recorded run (``full=True``) keeps XLA's default runtime, which
+after another, or side by side on as many threads as there are cores (each call runs on one
+core): a kernel over 256 lanes no longer fits the cache and runs at under half the speed of one
+over 64. A recorded run (``full=True``) keeps XLA's default runtime, which
 compiles faster; off the CPU a batch runs whole."""
+
+VMAPPED_SETUP_SEEDS = 8
+"""A batch of more distinct seeds than this sets up its lanes' initial states with one compiled,
+vmapped program (its compile is cached on disk); fewer are set up one seed at a time."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -243,26 +250,55 @@ class PlusMazeExperiment:
         The batch always has at least ``MIN_LANES`` lanes (padded with copies), because XLA
         compiles a batch of one differently: with two or more lanes every run gives bit-identical
         results whatever else is in its batch, so a study equals its runs done alone. For the
-        same reason a study's batch on the CPU can run in equal groups of at most
-        :data:`ONE_KERNEL_LANES` lanes (padded likewise), one after another.
+        same reason a study's batch on the CPU can run in equal groups (:func:`lane_groups`,
+        padded likewise), side by side on the cores.
         """
         pairs = [(self.check_lesion(lesion), check_seed(seed)) for lesion, seed in pairs]
         if not pairs:
             raise ValueError("no (lesion, seed) pairs to run")
         n = len(pairs)
         grouped = not full and jax.default_backend() == "cpu"  # one-kernel groups, equal sizes
-        groups = -(-n // ONE_KERNEL_LANES) if grouped else 1
+        groups = lane_groups(n) if grouped else 1
         lanes = max(MIN_LANES, groups * -(-n // groups))
         padded = pairs + [pairs[-1]] * (lanes - n)
         if entries is None:
             entries = self.brain.lesion_entries([lesion for lesion, _ in padded])
-        params = _stack([self.brain.params(lesion, entries=entries) for lesion, _ in padded])
-        carry = _stack([self.initial(seed) for _, seed in padded])
+        params = self._lane_params([lesion for lesion, _ in padded], entries)
+        carry = self._lane_initial([seed for _, seed in padded])
         records, final = self._scan(
-            _in_groups(self._runner(full), groups), params, carry, chunk_steps, progress, spool
+            self._runner(full), params, carry, groups, chunk_steps, progress, spool
         )
         records |= self._final_records(final)
         return {k: v[:n] for k, v in records.items()}
+
+    def _lane_params(self, conditions, entries) -> dict:
+        """Each lane's brain parameters, stacked on the host: computed once per distinct
+        condition (a study's batch holds a few conditions over many seeds; conditions checked
+        by :meth:`check_lesion` against this experiment are the same when their labels are)
+        and copied to its lanes, the same values as stacking each lane's own."""
+        distinct = {}
+        for condition in conditions:
+            distinct.setdefault(str(condition), condition)
+        labels = list(distinct)
+        computed = [
+            jax.tree.map(_host, self.brain.params(distinct[label], entries=entries))
+            for label in labels
+        ]
+        index = np.asarray([labels.index(str(condition)) for condition in conditions])
+        return jax.tree.map(lambda *xs: np.stack(xs)[index], *computed)
+
+    def _lane_initial(self, seeds):
+        """Each lane's initial state (:meth:`initial`), stacked on the host. Many seeds are set
+        up by one compiled, vmapped program (bit for bit the states :meth:`initial` gives one
+        seed at a time, ``tests/agent/test_lane_setup.py``); a few, one at a time, which
+        needs no compile."""
+        if len(set(seeds)) <= VMAPPED_SETUP_SEEDS:
+            states = [self.initial(seed) for seed in seeds]
+            return jax.tree.map(lambda *xs: np.stack([_host(x) for x in xs]), *states)
+        if "initial" not in self._compiled:
+            self._compiled["initial"] = jax.jit(jax.vmap(self.initial))
+        states = self._compiled["initial"](jnp.asarray(np.asarray(seeds, dtype=np.uint32)))
+        return jax.tree.map(_host, states)
 
     def check_lesion(self, lesion):
         """``lesion`` resolved once into a :class:`~neurorat.agent.brain.BrainCondition`:
@@ -329,29 +365,66 @@ class PlusMazeExperiment:
         records = self.run_pairs(pairs, full=full, progress=progress, chunk_steps=chunk_steps)
         return self.to_dataset(records, seeds=seeds, lesions=lesions, batched=True)
 
-    def _scan(self, fn, params, carry, chunk_steps, progress, spool=None):
+    def _scan(self, fn, params, carry, groups, chunk_steps, progress, spool=None):
+        """The protocol in chunks over ``groups`` equal groups of lanes (``params`` and ``carry``
+        on the host, lanes first): each group is a compiled call of ``fn`` of its own, the
+        groups of a chunk run at once on as many threads as there are cores (a one-kernel call
+        runs on one core, and each lane's results do not depend on the others in its batch), and
+        their step records are joined on the host. Returns the step records and the final
+        carry (NumPy)."""
         total = self.protocol.total
+        lanes = jax.tree.leaves(carry)[0].shape[0]
+        size = lanes // groups
 
-        def run_chunk(c, begin, stop):
-            return fn(params, c, jnp.arange(begin, stop, dtype=jnp.int32))
+        def part(tree, g):
+            return jax.device_put(jax.tree.map(lambda x: x[g * size : (g + 1) * size], tree))
+
+        params = [part(params, g) for g in range(groups)]
+        carries = [part(carry, g) for g in range(groups)]
+        workers = min(groups, cores())
+        pool = ThreadPoolExecutor(workers) if workers > 1 else None
+
+        def run_group(g, c, ks):
+            c, out = fn(params[g], c, ks)
+            return c, jax.tree.map(np.asarray, out)
+
+        def run_chunk(cs, begin, stop):
+            ks = jnp.arange(begin, stop, dtype=jnp.int32)
+            if pool is None:
+                results = [run_group(g, c, ks) for g, c in enumerate(cs)]
+            else:
+                # the first group alone first, so that its program compiles (or loads) once
+                first = [run_group(0, cs[0], ks)] if begin == 0 else []
+                rest = range(len(first), groups)
+                results = first + list(
+                    pool.map(run_group, rest, cs[len(first) :], [ks] * len(rest))
+                )
+            cs = [c for c, _ in results]
+            outs = [out for _, out in results]
+            return cs, jax.tree.map(lambda *xs: np.concatenate(xs), *outs)
 
         def stage(stop):
             return STAGES[int(self.protocol.stage_of(stop - 1))]
 
         keep = None if spool is None else (lambda begin, _, out: _spill(spool, begin, out))
-        carry, pieces = scan_in_chunks(
-            run_chunk,
-            carry,
-            total,
-            chunk_steps,
-            progress=progress,
-            desc="plus maze",
-            postfix=stage,
-            keep=keep,
-        )
+        try:
+            carries, pieces = scan_in_chunks(
+                run_chunk,
+                carries,
+                total,
+                chunk_steps,
+                progress=progress,
+                desc="plus maze",
+                postfix=stage,
+                keep=keep,
+            )
+        finally:
+            if pool is not None:
+                pool.shutdown()
         join = np.concatenate if spool is None else _concatenate_on_disk
         records = {k: join([p[k] for p in pieces], axis=1) for k in pieces[0]}
-        return records, carry
+        final = jax.tree.map(lambda *xs: np.concatenate([np.asarray(x) for x in xs]), *carries)
+        return records, final
 
     def _final_records(self, carry) -> dict:
         """What the brain holds at the end (the place map and its values, dim ``cell``): the
@@ -425,23 +498,6 @@ def read_source(sources: dict, path: str):
     return value
 
 
-def _in_groups(fn, groups: int):
-    """``fn(params, carry, ks)`` over the lanes in ``groups`` equal groups, one after another,
-    the results joined again (each lane's results do not depend on the others in its batch)."""
-    if groups == 1:
-        return fn
-
-    def run(params, carry, ks):
-        size = jax.tree.leaves(carry)[0].shape[0] // groups
-        parts = [
-            fn(*jax.tree.map(lambda x, g=g: x[g * size : (g + 1) * size], (params, carry)), ks)
-            for g in range(groups)
-        ]
-        return jax.tree.map(lambda *xs: jnp.concatenate(xs), *parts)
-
-    return run
-
-
 def _spill(folder, begin: int, records: dict) -> dict:
     """Write one chunk's step records to ``folder`` (one ``.npz`` file); return, for each
     record, where it is and its shape and dtype (what :func:`_concatenate_on_disk` reads)."""
@@ -470,5 +526,28 @@ def _concatenate_on_disk(pieces, axis: int):
     )
 
 
+def cores() -> int:
+    """The CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def lane_groups(lanes: int) -> int:
+    """How many equal groups a study's batch of ``lanes`` lanes runs in on the CPU: enough that
+    none holds more than :data:`ONE_KERNEL_LANES`, and one per core (each group is a one-kernel
+    call on one core) as long as each keeps at least :data:`MIN_LANES` lanes, rounded up to a
+    multiple of the cores so that they share the groups evenly."""
+    needed = -(-lanes // ONE_KERNEL_LANES)
+    side_by_side = max(1, min(cores(), lanes // MIN_LANES))
+    return max(1, side_by_side * -(-needed // side_by_side))
+
+
 def _stack(trees):
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def _host(x) -> np.ndarray:
+    """``x`` as a NumPy array of the dtype JAX gives it (a Python float becomes float32)."""
+    return np.asarray(jnp.asarray(x))
