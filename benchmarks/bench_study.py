@@ -10,8 +10,9 @@ rat-steps/s (one rat advanced by one control step), and the speed-up of the stud
 ``--sweep 1,64,1024`` measures instead the throughput of one vmapped batch of sham rats
 (``PlusMazeExperiment.run_batch``, the recordings a study keeps) at each batch size: the
 compile call, then the best of ``--repeats`` calls, in rat-steps/s and as a ratio to the first
-size; ``--baseline`` adds, at each size, the same batch on XLA's default runtime (the closed
-loop not as one kernel, as before 2026-12-14) and the ratio of the two. ``--device gpu`` runs
+size; ``--baseline`` adds, at each size, the same batch with its lane groups run one after
+another on one core (``one-core``, as before the groups ran side by side) and on XLA's default
+runtime (``default``: the closed loop not as one kernel, as before 2026-12-14), and the ratios. ``--device gpu`` runs
 on a GPU (``benchmarks/run_all_gpu.sh``).
 """
 
@@ -114,13 +115,16 @@ def sweep(protocol, sizes: list[int], repeats: int, baseline: bool = False) -> N
     """Throughput of one vmapped batch of sham rats at each size (see the module docstring)."""
     import jax
 
+    from neurorat.experiments import plus_maze
     from neurorat.experiments.plus_maze import PlusMazeExperiment
 
     experiment = PlusMazeExperiment("kinematic", protocol=protocol)
     runtimes = {"study": experiment}
-    if baseline:  # the same loop on XLA's default runtime
+    if baseline:  # the groups on one core, and the loop on XLA's default runtime
+        runtimes["one-core"] = experiment
         runtimes["default"] = PlusMazeExperiment("kinematic", protocol=protocol)
         runtimes["default"]._compiled[False] = runtimes["default"]._runner(False).default
+    all_cores = plus_maze.cores
     steps = protocol.total
     print(f"device {jax.devices()[0].device_kind}; load {os.getloadavg()}")
     print(f"{'runtime':>8} {'rats':>7} {'compile s':>10} {'best s':>9} {'rat-steps/s':>12} "
@@ -129,6 +133,7 @@ def sweep(protocol, sizes: list[int], repeats: int, baseline: bool = False) -> N
     for n in sizes:
         rates = {}
         for name, exp in runtimes.items():
+            plus_maze.cores = (lambda: 1) if name == "one-core" else all_cores
             t0 = time.perf_counter()
             exp.run_batch(range(n), ["sham"])
             first = time.perf_counter() - t0
@@ -141,8 +146,10 @@ def sweep(protocol, sizes: list[int], repeats: int, baseline: bool = False) -> N
             base = base or rate
             print(f"{name:>8} {n:>7} {first - best:>10.1f} {best:>9.2f} {rate:>12.0f} "
                   f"{rate / base:>7.2f}", flush=True)  # fmt: skip
+        plus_maze.cores = all_cores
         if baseline:
-            print(f"  one kernel / default at {n} rats: {rates['study'] / rates['default']:.2f}x")
+            print(f"  study / one-core at {n} rats: {rates['study'] / rates['one-core']:.2f}x; "
+                  f"study / default: {rates['study'] / rates['default']:.2f}x")  # fmt: skip
     print(f"load {os.getloadavg()}")
 
 
