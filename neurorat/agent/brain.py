@@ -66,13 +66,16 @@ from neurorat.lesion import Lesion
 from neurorat.parameters import ParameterError, ParameterSpace, ParameterSpec, field, parameter_set
 from neurorat.parameters import specs as declarations
 from neurorat.parameters import values as declared_values
-from neurorat.populations import LeakyIntegrator, Ramp
+from neurorat.populations import LeakyIntegrator, LIFState, Ramp
 
 FIXED_ACTIONS = motor.FIXED_ACTIONS
 PLACE_MAP = hip.PLACE_MAP
 PLACE_STIMULUS = hip.PLACE_STIMULUS
 ORIENTING = (*sensory.SECTORS, "dorsal_override")
 WHISKERS = ("left", "right", "front")
+PLACE_SPIKES = "place_cells_spikes"
+"""The record of the place cells' spikes in a spiking brain: each cell's spike count over the
+control step (:func:`~neurorat.agent.hippocampus.fire_place_cells`)."""
 TUNING_SEEDS = {"dorsal": 0, "ventral": 1}
 """The seeds of the spiking neurons' tuning in each loop (``neurons="lif"``): fixed, so every
 rat has the same neurons (the run's seed draws the rest), and different, so the two loops never
@@ -97,7 +100,9 @@ class BrainParams:
 
 @pytree_dataclass
 class BrainState:
-    """The brain between control steps."""
+    """The brain between control steps. ``place_neurons``: the place cells' spiking neurons
+    (:func:`~neurorat.agent.hippocampus.place_cell_neurons`) in a spiking brain
+    (``neurons="lif"``), ``None`` with rate units."""
 
     circuit: CircuitState
     path_integration: sensory.PathIntegration
@@ -105,6 +110,7 @@ class BrainState:
     motor: motor.MotorState
     battery: jax.Array
     key: jax.Array
+    place_neurons: LIFState | None = None
 
     @property
     def place_value(self) -> jax.Array:
@@ -518,6 +524,9 @@ class RatBrain:
         self._spikes = tuple(
             f"{name}_spikes" for name, spec in self.circuit.populations.items() if spec.spiking
         )
+        self.place_neurons = hip.place_cell_neurons(config.capacity) if self._spikes else None
+        """The place cells' spiking neurons (a spiking brain; ``None`` with rate units): they
+        observe the place cells, and their spikes are recorded as ``place_cells_spikes``."""
 
     # ----------------------------------------------------------------- parameters and state
     def condition(self, lesion=None, *, steps: int | None = None, what: str = "the run"):
@@ -609,8 +618,10 @@ class RatBrain:
 
     def initial_state(self, key) -> BrainState:
         """A naive brain: no place cells, no place values (the weights of
-        ``place_cells->amygdala`` are zero), path integration at the origin."""
+        ``place_cells->amygdala`` are zero), path integration at the origin (and a spiking
+        brain's place-cell neurons at rest)."""
         k_circuit, k_brain = jax.random.split(key)
+        neurons = self.place_neurons
         return BrainState(
             circuit=self.compiled.initial_state(k_circuit),
             path_integration=sensory.start_path_integration(),
@@ -618,6 +629,7 @@ class RatBrain:
             motor=motor.calm(),
             battery=jnp.zeros(()),
             key=k_brain,
+            place_neurons=None if neurons is None else neurons.initial_state(),
         )
 
     # ----------------------------------------------------------------- the step
@@ -676,8 +688,9 @@ class RatBrain:
             return dataclasses.replace(new, weights=state.circuit.weights), None
 
         # the inputs are held over the control step; only the last substep's outputs are read
+        place_neurons = state.place_neurons
         if self._spikes:  # spiking pools: their spikes are counted over the control step
-            circuit_state, out = self._spiking_substeps(params, state, inputs)
+            circuit_state, out, place_neurons = self._spiking_substeps(params, state, inputs)
         else:
             circuit_state, _ = jax.lax.scan(substep, state.circuit, None, length=self.substeps - 1)
             circuit_state, out = self._step(params.circuit, circuit_state, inputs)
@@ -742,7 +755,9 @@ class RatBrain:
             robot.max_wheel_speed,
         )
 
-        new = BrainState(circuit_state, pi, hippocampus, motor_state, obs.battery, key)
+        new = BrainState(
+            circuit_state, pi, hippocampus, motor_state, obs.battery, key, place_neurons
+        )
         record = {
             **{k: v for k, v in out.items() if not k.startswith(WEIGHTS_PREFIX)},
             "wheels": wheels,
@@ -763,33 +778,43 @@ class RatBrain:
         return new, wheels, record
 
     def _spiking_substeps(self, params: BrainParams, state: BrainState, inputs):
-        """The control step's circuit steps with spiking pools: the state after them and the
-        outputs the rest of the brain reads. A spiking pool's output is its decoded rate
-        averaged over the control step's steps (read once per 50 ms, the decoded rate of a
-        few regularly firing neurons would alias into slow sawtooth waves, and selection would
-        follow the sampling phase), and ``<name>_spikes`` is each neuron's spike count over the
-        control step (a spike counts where the pool's output gain is above 0, as a spike
-        train's ``> 0``: a silenced pool counts none). Every other output is the last step's."""
+        """The control step's circuit steps with spiking pools: the state after them, the
+        outputs the rest of the brain reads and the place cells' neurons after them. A spiking
+        pool's output is its decoded rate averaged over the control step's steps (read once per
+        50 ms, the decoded rate of a few regularly firing neurons would alias into slow
+        sawtooth waves, and selection would follow the sampling phase), and ``<name>_spikes``
+        is each neuron's spike count over the control step (a spike counts where the pool's
+        output gain is above 0, as a spike train's ``> 0``: a silenced pool counts none).
+        ``place_cells_spikes`` is each place cell's spike count over the control step, its
+        neuron driven at every step by that step's (lesioned) place-cell output
+        (:func:`~neurorat.agent.hippocampus.fire_place_cells`); the neurons only observe.
+        Every other output is the last step's."""
         pools = tuple(k[: -len("_spikes")] for k in self._spikes)
+        neurons, peak_rate = self.place_neurons, params.hippocampus.peak_rate
 
         def substep(carry, _):
-            circuit_state, sums = carry
+            circuit_state, place, sums = carry
             new, out = self._step(params.circuit, circuit_state, inputs)
             new = dataclasses.replace(new, weights=state.circuit.weights)
+            place = hip.fire_place_cells(neurons, place, out["place_cells"], peak_rate, self.dt)
             sums = {**{k: sums[k] + (out[k] > 0) for k in self._spikes},
-                    **{k: sums[k] + out[k] for k in pools}}  # fmt: skip
-            return (new, sums), None
+                    **{k: sums[k] + out[k] for k in pools},
+                    PLACE_SPIKES: sums[PLACE_SPIKES] + place.spikes}  # fmt: skip
+            return (new, place, sums), None
 
         zero = {k: jnp.zeros_like(state.circuit.populations[k[: -len("_spikes")]].spikes)
                 for k in self._spikes}  # fmt: skip
         zero |= {k: jnp.zeros((self.circuit.populations[k].n,), jnp.float32) for k in pools}
-        (circuit_state, sums), _ = jax.lax.scan(
-            substep, (state.circuit, zero), None, length=self.substeps - 1
+        zero[PLACE_SPIKES] = jnp.zeros((self.config.capacity,), jnp.float32)
+        (circuit_state, place, sums), _ = jax.lax.scan(
+            substep, (state.circuit, state.place_neurons, zero), None, length=self.substeps - 1
         )
         circuit_state, out = self._step(params.circuit, circuit_state, inputs)
+        place = hip.fire_place_cells(neurons, place, out["place_cells"], peak_rate, self.dt)
         spikes = {k: sums[k] + (out[k] > 0) for k in self._spikes}
+        spikes[PLACE_SPIKES] = sums[PLACE_SPIKES] + place.spikes
         rates = {k: (sums[k] + out[k]) / self.substeps for k in pools}
-        return circuit_state, {**out, **spikes, **rates}
+        return circuit_state, {**out, **spikes, **rates}, place
 
 
 REST_DURATION = 2.0

@@ -19,6 +19,12 @@ matches feed the amygdala.
 
 The capacity is fixed (``capacity`` slots) so the whole layer is one static-shaped array and
 the brain step jits; unrecruited slots are silent.
+
+Place-cell spikes (a spiking rat, ``BrainConfig(neurons="lif")``): each place cell also drives
+one leaky integrate-and-fire neuron (:func:`place_cell_neurons`) whose steady firing rate is
+``peak_rate`` times the cell's output (0..1, :func:`place_cell_drive`: the inverse of the LIF
+rate curve). The neurons only observe: the rest of the brain reads the place cells' rates, and
+their spikes are recorded (``place_cells_spikes``) for electrophysiology.
 """
 
 from __future__ import annotations
@@ -31,6 +37,9 @@ import jax.numpy as jnp
 from neurorat._pytree import pytree_dataclass
 from neurorat.circuits.plasticity import Imprint, Recruitment
 from neurorat.parameters import field, parameter_set
+from neurorat.populations import LIF, LIFState
+from neurorat.populations.lif import integrate_and_fire
+from neurorat.populations.lif_pool import REFRACTORY, TAU_M
 
 _NONE_GIVEN = "our choice: Koene et al. give no thresholds"
 
@@ -58,6 +67,8 @@ class HippocampalParams:
     view_width: tuning width (in code units, ~rad) of distal stimulus recognition.
     ahead: a stimulus within this angle (rad) of straight ahead ...
     near_size: ... and at least this apparent size (rad) is the stimulus 'at' the place.
+    peak_rate: firing rate (spikes/s) of a place cell's spiking neuron at full output (1); read
+        by a spiking brain only (:func:`place_cell_drive`).
     """
 
     capacity: int = field(
@@ -95,6 +106,15 @@ class HippocampalParams:
         1.2, low=0.0, units="rad",
         doc="apparent size above which a stimulus ahead is 'at' the place",
         source=_NONE_GIVEN,
+    )  # fmt: skip
+    peak_rate: float = field(
+        20.0, positive=True, high=200.0, units="spikes/s",
+        doc="firing rate of a place cell's spiking neuron at full output (1), the rate mapped "
+        "linearly from the output; read by a spiking brain (brain.neurons='lif') only",
+        source="our choice within the in-field peak rates of rat hippocampal place cells, of "
+        "the order of 10-40 Hz (place units: O'Keefe & Dostrovsky 1971, Brain Res 34:171); at "
+        "most 200 so that an inter-spike interval spans 50 spiking steps of 0.1 ms (as the "
+        "MAX_RATES of the LIF pools)",
     )  # fmt: skip
 
 
@@ -199,3 +219,47 @@ def distal_recognition(
     match = jnp.exp(-d2 / (2 * params.view_width**2))
     stored = jnp.any(associations != 0, axis=-1)
     return jnp.where(code_valid[:, None] & stored[None, :], match, 0.0)
+
+
+# ------------------------------------------------------------------------ place-cell spikes
+MIN_RATE = 1.0
+"""Place-cell firing rates (spikes/s) below this are silent (no current, the neuron rests). The
+drive of a rate ``f`` lies about ``exp(-1 / (f tau_m))`` above the threshold (``2e-22`` at
+1 Hz); float32 resolves it down to ``exp(-87)`` (0.57 Hz), and a drive that underflowed to the
+threshold itself would let the membrane creep up to it and fire spuriously. An inter-spike
+interval over a second also outlasts most passes through a place field."""
+
+
+def place_cell_neurons(capacity: int) -> LIF:
+    """The spiking neurons of the place cells: one :class:`~neurorat.populations.LIF` neuron per
+    slot, with the membrane of the spiking basal ganglia's pools (Nengo's LIF defaults,
+    ``tau_m`` 20 ms and refractory 2 ms,
+    :data:`~neurorat.populations.lif_pool.TAU_M`, :data:`~neurorat.populations.lif_pool.
+    REFRACTORY`). The potential is written relative to the threshold (threshold 0, reset and
+    rest -1: the usual membrane with threshold 1 and reset 0, shifted by 1), so that the drives
+    of low rates, a hair above the threshold, keep their float32 precision."""
+    return LIF(capacity, tau_m=TAU_M, threshold=0.0, reset=-1.0, refractory=REFRACTORY)
+
+
+def place_cell_drive(neurons: LIF, output: jax.Array, peak_rate) -> jax.Array:
+    """The drive of each place cell's neuron (the membrane's steady potential, relative to the
+    threshold as in :func:`place_cell_neurons`) that makes it fire at ``f = peak_rate *
+    clip(output, 0, 1)`` spikes/s: the inverse of the LIF rate curve ``1 / f = refractory +
+    tau_m ln((u + 1) / u)``, ``u = 1 / expm1((1 / f - refractory) / tau_m)``; ``-1`` (no current:
+    the neuron rests) where ``f`` is below :data:`MIN_RATE`. A silenced (lesioned) place cell,
+    output 0, never fires."""
+    rate = peak_rate * jnp.clip(output, 0.0, 1.0)
+    firing = rate >= MIN_RATE
+    safe = jnp.where(firing, rate, MIN_RATE)
+    z = (1.0 / safe - neurons.refractory) / neurons.tau_m
+    return jnp.where(firing, 1.0 / jnp.expm1(z), -1.0)
+
+
+def fire_place_cells(
+    neurons: LIF, state: LIFState, output: jax.Array, peak_rate, dt: float
+) -> LIFState:
+    """One step of ``dt`` seconds of the place cells' neurons (:func:`place_cell_neurons`)
+    driven by the place cells' ``output`` (:func:`place_cell_drive`); the state's ``spikes``
+    are this step's (0/1 per cell). ``dt`` should be the spiking step (0.1 ms): at the rate
+    brain's 10 ms a spike train of 20 spikes/s is not resolved."""
+    return integrate_and_fire(neurons, state, place_cell_drive(neurons, output, peak_rate), dt)

@@ -175,11 +175,24 @@ METRIC_INPUTS = tuple(v.name for v in RECORDING.variables if v.recorded == "alwa
 every run records them."""
 
 
+PLACE_CELL_SPIKES = _v(
+    "place_cells_spikes",
+    T + ("cell",),
+    "spikes",
+    "spike count over the control step of each "
+    "place cell's LIF neuron (a spiking brain, brain.neurons='lif'; docs/spiking.md)",
+    "brain.place_cells_spikes",
+)
+"""Recorded by a spiking brain only (:func:`plus_maze_schema` adds it)."""
+
+
 def plus_maze_schema(circuit, steps: int | None = None, landmarks=None) -> Schema:
     """:data:`RECORDING` completed for one experiment: the populations of the brain's
     ``circuit`` (and its unit dims' sizes and labels), ``steps`` control steps and the names of
     the maze's ``landmarks``."""
     schema = RECORDING.with_circuit(circuit)
+    if any(spec.spiking for spec in circuit.populations.values()):  # a spiking brain
+        schema = schema.extended(variables=[PLACE_CELL_SPIKES])
     dims = []
     if steps is not None:
         dims.append(Dim("time", "", size=int(steps)))
