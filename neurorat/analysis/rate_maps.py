@@ -4,6 +4,10 @@ The map of a cell is the time-weighted mean of its activity in each spatial bin.
 activity-weighted position histogram and the occupancy histogram are smoothed with the same
 Gaussian kernel before dividing (the "smooth then divide" estimator, e.g. Leutgeb et al. 2007,
 Science 315:961), so sparse coverage does not create spurious peaks.
+
+The activity may be a rate (the map has its units) or, with ``spikes=True``, spike counts per
+sample (a spiking rat's ``place_cells_spikes``): the map is then the number of spikes in each
+bin over the time spent there, in spikes/s.
 """
 
 from __future__ import annotations
@@ -168,6 +172,7 @@ def rate_map(
     unit_dim: str | None = "cell",
     dt: float | None = None,
     time_dim: str = "time",
+    spikes: bool = False,
 ) -> xr.DataArray:
     """Occupancy-normalised, Gaussian-smoothed spatial rate map of each unit.
 
@@ -175,7 +180,9 @@ def rate_map(
     ``h_i = sum_t a(t) dt`` over the samples in the bin, the map is
     ``G * h / G * o`` where ``G *`` is a Gaussian filter of width ``sigma`` bins
     (``scipy.ndimage.gaussian_filter``, zero padding). The map has the units of ``activity``
-    (a rate in, a rate out). For spike counts per sample, pass ``spikes / dt`` to get spikes/s.
+    (a rate in, a rate out). With ``spikes=True`` the activity is a spike count per sample and
+    ``h_i`` the number of spikes in the bin, so the map is in spikes/s (unsmoothed: spikes over
+    seconds spent in the bin).
 
     Parameters
     ----------
@@ -200,6 +207,9 @@ def rate_map(
         when it has none (occupancy then counts samples).
     time_dim : str
         Name of the time dim.
+    spikes : bool
+        ``activity`` is spike counts per sample (non-negative; e.g. ``place_cells_spikes``, a
+        spiking rat's counts per control step): the map is in spikes/s (attr ``units``).
 
     Returns
     -------
@@ -212,6 +222,7 @@ def rate_map(
     --------
     >>> maps = rate_map(rec["place_cells"], rec["x"], rec["y"], bin_size=0.05)  # doctest: +SKIP
     >>> maps.sel(cell=3).plot()  # doctest: +SKIP
+    >>> counts = rate_map(rec["place_cells_spikes"], rec["x"], rec["y"], spikes=True)  # doctest: +SKIP
     """
     require_dataarray(activity, "activity")
     require_dims(activity, [time_dim], "activity")
@@ -229,6 +240,15 @@ def rate_map(
     act = activity.transpose(time_dim, *([udim] if udim else [])).values.astype(float)
     act = act.reshape(n_time, -1)
     keep = np.isfinite(act).all(axis=1)
+    if spikes:
+        negative = keep & (act < 0).any(axis=1)
+        if negative.any():
+            raise ValueError(
+                f"spikes=True needs spike counts (>= 0), but {activity.name or 'activity'!r} has "
+                f"{act[negative].min():g} at sample {int(np.flatnonzero(negative)[0])}; pass a "
+                "rate with spikes=False"
+            )
+        act = act / dt  # counts per sample as a rate: h_i = sum(count / dt) dt, the spikes
 
     x_edges, y_edges, ext = _grid(xa, ya, bin_size, extent)
     flat, inside = _bin_index(xa, ya, x_edges, y_edges)
@@ -258,13 +278,15 @@ def rate_map(
             if c.dims == (udim,):
                 coords[name] = c
     attrs = {
-        "long_name": "rate map",
+        "long_name": "spike rate map" if spikes else "rate map",
         "bin_size": bin_size,
         "sigma_bins": sigma,
         "extent": list(ext),
         "min_occupancy": min_occupancy,
     }
-    if "units" in activity.attrs:
+    if spikes:
+        attrs["units"] = "spikes/s"
+    elif "units" in activity.attrs:
         attrs["units"] = activity.attrs["units"]
     return xr.DataArray(
         maps, dims=dims, coords=coords, name=activity.name or "rate_map", attrs=attrs

@@ -3,7 +3,8 @@
 Kinds:
 
 * ``rate-maps``: occupancy-normalised, smoothed rate maps of ``place_cells`` over the true
-  position ``x``, ``y`` (recruited cells only), with the maze's walls drawn over them;
+  position ``x``, ``y`` (recruited cells only), with the maze's walls drawn over them; of a
+  spike train ``<name>_spikes`` (a spiking rat's ``place_cells_spikes``) in spikes/s;
 * ``heatmap``: any population as unit x time (default ``place_cells``, recruited cells only);
 * ``raster``: a spiking population's ``<name>_spikes`` (written by ``neurorat.simulate`` for LIF
   populations, and by a spiking rat, ``--set brain.neurons=lif``, as counts per control step;
@@ -220,9 +221,11 @@ def _rate_maps(ds, population, *, max_units, **_):
     da = _recruited(ds, da)
     unit = [d for d in da.dims if d != "time"][0]
     da = da.isel({unit: slice(0, max_units)})
-    maps = rate_map(da, ds.x, ds.y, bin_size=0.05, sigma=1.0, unit_dim=unit)
+    spikes = name.endswith("_spikes")  # counts per sample: the maps are in spikes/s
+    maps = rate_map(da, ds.x, ds.y, bin_size=0.05, sigma=1.0, unit_dim=unit, spikes=spikes)
     fig, _ = rate_maps(maps, maze=_maze_walls())
-    fig.suptitle(f"{name}: occupancy-normalised rate maps ({maps.sizes[unit]} cells)")
+    what = "spike rate maps" if spikes else "rate maps"
+    fig.suptitle(f"{name}: occupancy-normalised {what} ({maps.sizes[unit]} cells)")
     return fig
 
 
