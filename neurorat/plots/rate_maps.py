@@ -103,9 +103,14 @@ def rate_maps(
             ax.set_visible(False)
             continue
         m = maps.isel({udim: k}).transpose("y", "x").values.astype(float)
-        im = ax.imshow(m, origin="lower", extent=extent, cmap=cmap, interpolation="nearest")
-        _draw_maze(ax, maze)
         peak = np.nanmax(m) if np.isfinite(m).any() else math.nan
+        # a flat map (a cell that never fired: all 0) is drawn at the bottom of a 0..1 scale,
+        # not in the middle colour of an empty range
+        flat = np.isfinite(peak) and np.nanmin(m) == peak
+        scale = {"vmin": min(peak, 0.0), "vmax": max(peak, 0.0) or 1.0} if flat else {}
+        im = ax.imshow(m, origin="lower", extent=extent, cmap=cmap, interpolation="nearest",
+                       **scale)  # fmt: skip
+        _draw_maze(ax, maze)
         ax.set_title(f"{udim} {labels[k]}  peak {peak:.3g} {units}", fontsize="small")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")

@@ -116,7 +116,7 @@ def test_rate_maps_cli_draws_spike_maps_in_spikes_per_second(tmp_path):
 
 @pytest.mark.slow
 def test_a_spiking_rats_place_cell_spike_maps_peak_where_its_rate_maps_peak():
-    # 450 control steps (about 80 s on 2 shared cores)
+    # 450 control steps (about 60 s on 2 shared cores)
     exp = PlusMazeExperiment("kinematic", PlusMazeProtocol(150, 150, 150), parameters=LIF)
     ds = exp.run(5001, full=True)
     recruited = np.flatnonzero(ds.place_recruited_at.values >= 0)

@@ -110,3 +110,22 @@ def test_spikes_true_refuses_negative_counts(poisson_cell):
     bad[3, 1] = -1.0
     with pytest.raises(ValueError, match=r"spike counts \(>= 0\).*-1 at sample 3"):
         rate_map(bad, x, y, spikes=True)
+
+
+def test_the_map_of_a_cell_that_never_fired_is_drawn_at_the_bottom_of_its_scale(poisson_cell):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from neurorat.plots import rate_maps
+
+    spikes, x, y, _ = poisson_cell
+    maps = rate_map(spikes, x, y, bin_size=BIN, spikes=True)
+    fig, axes = rate_maps(maps)
+    try:
+        assert axes[0, 1].images[0].get_clim() == (0.0, 1.0)  # the silent cell: black
+        assert axes[0, 0].images[0].get_clim()[1] == pytest.approx(float(maps.sel(cell=7).max()))
+        assert "spikes/s" in axes[0, 0].get_title()
+    finally:
+        plt.close(fig)
