@@ -232,3 +232,13 @@ def test_a_lesion_window_outside_the_run_is_refused_first(args, tmp_path, no_wor
     out = tmp_path / "out"
     assert_usage_error(invoke(*args, "--out", out), "'--lesion'", "would never act")
     assert not out.exists()
+
+
+def test_a_bad_core_count_in_the_environment_is_refused(no_work, monkeypatch, tmp_path):
+    monkeypatch.setenv("NEURORAT_CORES", "0")
+    out = tmp_path / "study"
+    result = invoke("lesion", "--protocol", "plus-maze", "--condition", "sham", "--seeds", "0-3",
+                    "--out", out)  # fmt: skip
+    assert result.exit_code == 2
+    assert "NEURORAT_CORES='0': expected a whole number of cores" in result.output
+    assert "Traceback" not in result.output and not out.exists()

@@ -73,3 +73,9 @@ class LazyGroup(click.Group):
 @click.version_option(package_name="neurorat", help="Show the version and exit.")
 def main():
     """neurorat: brain circuits in JAX, a simulated rat in the plus maze, and lesion studies."""
+    from neurorat._cores import cores
+
+    try:  # the environment is input too: refuse a bad value before any command starts
+        cores()
+    except ValueError as error:
+        raise click.UsageError(str(error)) from None

@@ -21,7 +21,6 @@ vmaps over seeds and lesions.
 from __future__ import annotations
 
 import dataclasses
-import os
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -32,6 +31,7 @@ import numpy as np
 import xarray as xr
 
 from neurorat._chunks import scan_in_chunks
+from neurorat._cores import cores
 from neurorat._kernels import argsort, carry_bytes, loop_runner
 from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
@@ -524,14 +524,6 @@ def _concatenate_on_disk(pieces, axis: int):
         ],
         axis=axis,
     )
-
-
-def cores() -> int:
-    """The CPU cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return os.cpu_count() or 1
 
 
 def lane_groups(lanes: int) -> int:

@@ -72,3 +72,16 @@ def test_lane_groups(monkeypatch, cores, lanes, groups):
     monkeypatch.setattr(plus_maze, "cores", lambda: cores)
     assert plus_maze.lane_groups(lanes) == groups
     assert -(-lanes // groups) <= plus_maze.ONE_KERNEL_LANES
+
+
+def test_cores_follow_the_environment(monkeypatch):
+    monkeypatch.setenv("NEURORAT_CORES", "3")
+    assert plus_maze.cores() == 3
+    monkeypatch.setenv("NEURORAT_CORES", "1")
+    assert plus_maze.lane_groups(64) == 1
+    for bad in ("0", "two", "-1"):
+        monkeypatch.setenv("NEURORAT_CORES", bad)
+        with pytest.raises(ValueError, match=rf"NEURORAT_CORES='{bad}': expected a whole number"):
+            plus_maze.cores()
+    monkeypatch.delenv("NEURORAT_CORES")
+    assert plus_maze.cores() >= 1
