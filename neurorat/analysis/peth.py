@@ -2,14 +2,30 @@
 
 from __future__ import annotations
 
+import numbers
 import warnings
 
 import numpy as np
+import scipy.stats
 import xarray as xr
 
 from ._validation import require_dataarray, require_dims, time_step
 
 __all__ = ["events_from_mask", "peth"]
+
+
+def require_confidence(ci, what: str = "ci") -> float:
+    """Return a confidence level as a float, or raise ``ValueError`` naming the bad value.
+
+    A level is a real number strictly between 0 and 1 (0.95 for a 95% interval); booleans,
+    strings, NaN, percentages such as 95 and the end points 0 and 1 are refused.
+    """
+    if isinstance(ci, bool) or not isinstance(ci, numbers.Real) or not 0 < float(ci) < 1:
+        raise ValueError(
+            f"{what} must be a confidence level strictly between 0 and 1 (e.g. 0.95 for a 95% "
+            f"interval), got {ci!r}"
+        )
+    return float(ci)
 
 
 def events_from_mask(mask: xr.DataArray, *, time_dim: str = "time") -> np.ndarray:
@@ -50,6 +66,7 @@ def peth(
     bin_size: float | None = None,
     *,
     return_trials: bool = False,
+    ci: float = 0.95,
     time_dim: str = "time",
     dt: float | None = None,
 ) -> xr.Dataset:
@@ -57,10 +74,23 @@ def peth(
 
     Each event ``e`` contributes a trial ``s(e + lag)`` for lags from ``window[0]`` to
     ``window[1]`` at the signal's sampling interval (nearest sample); the PETH is the mean over
-    events and its standard error ``sem = std(ddof=1) / sqrt(n)``. With ``bin_size`` the lags are
-    further averaged in bins of that width (the histogram form; for 0/1 spikes, divide the mean by
-    ``dt`` to get spikes/s). Parts of a window outside the recording are NaN and left out of the
+    events, its standard error ``sem = std(ddof=1) / sqrt(n)`` and a confidence interval of the
+    mean over events at level ``ci`` (95% by default), ``ci_low`` to ``ci_high``. With
+    ``bin_size`` the lags are further averaged in bins of that width (the histogram form; for 0/1
+    spikes, divide the mean by ``dt`` to get spikes/s). Parts of a window outside the recording are NaN and left out of the
     mean (``n_events`` counts the events behind each lag).
+
+    The interval is Student's t over the events, at each lag and unit separately:
+    ``mean +/- t_{(1 + ci) / 2, n - 1} sem`` with ``n`` the events behind that lag
+    (``scipy.stats.t.interval``). Why t and not a bootstrap over events: a PETH often has few
+    events (4 phase starts of a selection run, 9 rewards of a spiking rat), and with few samples
+    the percentile bootstrap's interval is too narrow (it ignores that the spread itself is
+    estimated: for normal trials a nominal 95% percentile interval covers about 78% of means with
+    n = 4 events and 89% with n = 9, by simulation), while t is exact for normal trials; the
+    trials' means of binned spike counts are close to normal for tens of spikes per bin and
+    event, and t is robust to moderate skew. With one event at a lag, or no
+    variance, the interval is NaN or collapses to the mean. The trials are taken as independent:
+    events closer together than the window share samples, and the interval is then too narrow.
 
     Parameters
     ----------
@@ -76,6 +106,8 @@ def peth(
         Width of lag bins in seconds; default: one sample.
     return_trials : bool
         Also return the per-event trials as variable ``trials``.
+    ci : float
+        Confidence level of the interval, strictly between 0 and 1 (default 0.95).
     time_dim : str
         Name of the time dim.
     dt : float, optional
@@ -84,10 +116,12 @@ def peth(
     Returns
     -------
     xarray.Dataset
-        ``mean`` and ``sem`` with dims (``lag``, ...); ``trials`` with dims (``event``, ``lag``,
-        ...) when asked; coords ``lag`` (seconds, event at 0), ``event`` (event times, s) and
-        ``n_events`` (over ``lag``).
+        ``mean``, ``sem``, ``ci_low`` and ``ci_high`` (the bounds of the ``ci`` interval of the
+        mean over events; attrs ``confidence`` and ``method``) with dims (``lag``, ...);
+        ``trials`` with dims (``event``, ``lag``, ...) when asked; coords ``lag`` (seconds, event at 0), ``event`` (event times, s) and
+        ``n_events`` (over ``lag``); attr ``ci`` (the level).
     """
+    level = require_confidence(ci)
     require_dataarray(signal, "signal")
     require_dims(signal, [time_dim], "signal")
     step = time_step(signal, time_dim, "signal", dt)
@@ -150,11 +184,23 @@ def peth(
         warnings.simplefilter("ignore", category=RuntimeWarning)
         mean = tr.mean("event", skipna=True)
         sem = tr.std("event", ddof=1, skipna=True) / np.sqrt(n.where(n > 0))
+        # n - 1 degrees of freedom; NaN where fewer than two events reach a lag
+        t_crit = xr.apply_ufunc(
+            lambda k: scipy.stats.t.ppf(0.5 + level / 2, np.where(k > 1, k - 1, np.nan)), n
+        )
+    half = t_crit * sem
     units = signal.attrs.get("units")
     attrs = {"units": units} if units else {}
+    band = {**attrs, "confidence": level, "method": "Student t over events"}
     ds = xr.Dataset(
-        {"mean": mean.assign_attrs(attrs), "sem": sem.assign_attrs(attrs)},
+        {
+            "mean": mean.assign_attrs(attrs),
+            "sem": sem.assign_attrs(attrs),
+            "ci_low": (mean - half).assign_attrs(band),
+            "ci_high": (mean + half).assign_attrs(band),
+        },
         attrs={
+            "ci": level,
             "window": list(window),
             "bin_size": bin_size if bin_size is not None else step,
             "dt": step,

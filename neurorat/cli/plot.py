@@ -17,7 +17,8 @@ Kinds:
   spike train ``<name>_spikes`` of pools (``neurorat selection --neurons lif --spikes gpi``, a
   spiking rat's recording) is drawn as its population rate in spikes/s
   (:func:`neurorat.analysis.population_rate`), binned by ``--bin`` (default 20 ms, or the
-  recording's step if longer), mean +/- sem over the events;
+  recording's step if longer), the mean over the events with its 95% confidence interval
+  (Student t over the events, :func:`neurorat.analysis.peth`);
 * ``selection``: GPi output per channel over time with the selected channel marked: the
   ventral (default) or ``--population dorsal`` basal ganglia of a plus-maze recording, or
   ``gpi`` of a ``neurorat selection`` recording.
@@ -373,7 +374,7 @@ def _peth(ds, population, *, event, window, bin_size=None, **_):
     result["mean"].attrs.update({k: v for k, v in da.attrs.items() if k == "units"})
     result.attrs.setdefault("signal", str(da.name))
     fig, ax = plot_peth(result, label=event)
-    ax.set_title(f"{name} around {event} ({events.size} events)")
+    ax.set_title(f"{name} around {event}: mean and 95% CI over {events.size} events")
     return fig
 
 
