@@ -767,9 +767,11 @@ class RatBrain:
         outputs the rest of the brain reads. A spiking pool's output is its decoded rate
         averaged over the control step's steps (read once per 50 ms, the decoded rate of a
         few regularly firing neurons would alias into slow sawtooth waves, and selection would
-        follow the sampling phase), and ``<name>_spikes`` is each neuron's spike count over the
+        follow the sampling phase), ``<name>_spikes`` is each neuron's spike count over the
         control step (a spike counts where the pool's output gain is above 0, as a spike
-        train's ``> 0``: a silenced pool counts none). Every other output is the last step's."""
+        train's ``> 0``: a silenced pool counts none) and ``<name>_spike_count`` their sum over
+        the pool's neurons and channels (what a batch keeps for the mean firing rates). Every
+        other output is the last step's."""
         pools = tuple(k[: -len("_spikes")] for k in self._spikes)
 
         def substep(carry, _):
@@ -788,8 +790,9 @@ class RatBrain:
         )
         circuit_state, out = self._step(params.circuit, circuit_state, inputs)
         spikes = {k: sums[k] + (out[k] > 0) for k in self._spikes}
+        counts = {f"{k}_spike_count": jnp.sum(spikes[f"{k}_spikes"]) for k in pools}
         rates = {k: (sums[k] + out[k]) / self.substeps for k in pools}
-        return circuit_state, {**out, **spikes, **rates}
+        return circuit_state, {**out, **spikes, **counts, **rates}
 
 
 REST_DURATION = 2.0

@@ -91,6 +91,22 @@ def _parse_seeds(ctx, param, value):
     "tcp://127.0.0.1:8786 (needs neurorat[distributed]; see docs/scaling.md). This process "
     "still writes every file, so the study is the same and resumes alike.",
 )
+@click.option(
+    "--neurons",
+    type=click.Choice(["rate", "lif"]),
+    default="rate",
+    show_default=True,
+    help="plus-maze: rate-coded rats, or spiking rats (both basal ganglia as pools of LIF "
+    "neurons, brain.neurons=lif; about 42x slower with 50 neurons per channel), whose study "
+    "also reports every pool's mean firing rate and its change from sham "
+    "(OUT/firing_rates.md; docs/spiking.md).",
+)
+@click.option(
+    "--neurons-per-channel",
+    type=click.IntRange(min=1, max=2000),
+    default=None,
+    help="LIF neurons per nucleus and channel of a spiking rat (--neurons lif; default 100).",
+)
 @click.option("--steps-per-stage", type=click.IntRange(min=1), default=None, hidden=True,
               help="Testing: plus-maze stage length / selection phase length in steps.")  # fmt: skip
 @click.option("--resamples", type=click.IntRange(min=99), default=9999, hidden=True,
@@ -104,7 +120,7 @@ def _parse_seeds(ctx, param, value):
 @click.option("--quiet", is_flag=True, hidden=True, help="No progress bar.")
 @click.pass_context
 def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           steps_per_stage, resamples, yes, quiet):  # fmt: skip
+           neurons, neurons_per_channel, steps_per_stage, resamples, yes, quiet):  # fmt: skip
     """Run a lesion study: every --condition x --seeds animals of the protocol, as vmapped
     batches; write OUT/study.nc, OUT/summary.csv and OUT/study.png and print the summary
     (mean, 95% bootstrap CI, Hedges' g and permutation p-value against sham). Rerun the same
@@ -120,8 +136,10 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
 
     with _interrupt.handling():
         try:
+            brain = _brain_options(ctx, protocol, neurons, neurons_per_channel)
             ds, plan = _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out,
-                              scheduler, steps_per_stage, resamples, yes, quiet)  # fmt: skip
+                              scheduler, steps_per_stage, resamples, yes, quiet,
+                              brain=brain)  # fmt: skip
             _interrupt.check()
             written = [out / "study.nc"]
             written += _summarise(ds, plan, out, resamples)
@@ -137,10 +155,29 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
     click.echo("wrote " + ", ".join(str(p) for p in written))
 
 
+def _brain_options(ctx, protocol, neurons, neurons_per_channel) -> dict:
+    """``--neurons`` / ``--neurons-per-channel`` as the plus-maze study's brain options (a
+    usage error for the selection protocol, or a pool size without ``--neurons lif``)."""
+    if neurons_per_channel is not None and neurons != "lif":
+        raise click.UsageError("--neurons-per-channel needs --neurons lif", ctx=ctx)
+    if neurons == "rate":
+        return {}
+    if protocol == "selection":
+        raise click.UsageError(
+            "--neurons lif is for the plus-maze protocol (a spiking selection experiment: "
+            "neurorat selection --neurons lif)", ctx=ctx,
+        )  # fmt: skip
+    brain = {"neurons": neurons}
+    if neurons_per_channel is not None:
+        brain["neurons_per_channel"] = neurons_per_channel
+    return brain
+
+
 def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           steps_per_stage, resamples, yes, quiet, *, command="lesion"):  # fmt: skip
+           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None):  # fmt: skip
     """Plan, check, size and run the study (every refusal before any work); ``command`` names
-    the command whose results ``out`` holds (``neurorat replicate`` runs its study here too)."""
+    the command whose results ``out`` holds (``neurorat replicate`` runs its study here too);
+    ``brain``: the plus-maze study's brain options (``{"neurons": "lif"}``)."""
     from neurorat.cli._common import jax_setup
     from neurorat.cli._output import MANIFEST, prepare_output
     from neurorat.lesion import LesionError
@@ -152,6 +189,8 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
             options = {"phase_duration": steps_per_stage * 0.001}
         else:
             options = dict.fromkeys(STAGES, steps_per_stage)
+    if brain:
+        options = {**(options or {}), **brain}
     try:
         plan = plan_study(
             protocol, list(conditions), seeds, physics, out=out, batch_size=batch_size,
@@ -174,7 +213,7 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
     prepare_output(out, command, {
         "protocol": protocol, "conditions": list(conditions), "seeds": seeds_text(plan.seeds),
         "physics": physics, "batch_size": batch_size, "record": record,
-        "steps_per_stage": steps_per_stage, "scheduler": scheduler,
+        "steps_per_stage": steps_per_stage, "scheduler": scheduler, **(brain or {}),
     })  # fmt: skip
     problems = plan.resource_problems(summary_bytes(len(plan.seeds), resamples), "the summary")
     seconds = plan.estimate_seconds()
@@ -224,7 +263,23 @@ def _summarise(ds, plan, out: Path, resamples: int) -> list[Path]:
     click.echo(f"\nsummary: effect size (Hedges' g) and p-value against {plan.control!r}{note}")
     click.echo(format_summary(summary))
     png = _figure(ds, plan, out / "study.png", resamples)
-    return [out / "summary.csv", png]
+    written = [out / "summary.csv", png]
+    if getattr(plan.protocol, "pools", None):  # a spiking rat: its pools' firing rates
+        written.append(_firing_rates(ds, plan, out, resamples))
+    return written
+
+
+def _firing_rates(ds, plan, out: Path, resamples: int) -> Path:
+    """Each pool's mean firing rate and its change from the control, printed and written to
+    OUT/firing_rates.md (atomically)."""
+    from neurorat.studies.firing_rates import firing_rate_table, format_firing_rates
+
+    text = format_firing_rates(firing_rate_table(ds, plan.control, n_resamples=resamples))
+    click.echo("\n" + text)
+    path = out / "firing_rates.md"
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text)
+    return path
 
 
 def _figure(ds, plan, path: Path, resamples: int) -> Path:

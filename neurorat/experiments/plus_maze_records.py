@@ -179,13 +179,36 @@ def plus_maze_schema(circuit, steps: int | None = None, landmarks=None) -> Schem
     """:data:`RECORDING` completed for one experiment: the populations of the brain's
     ``circuit`` (and its unit dims' sizes and labels), ``steps`` control steps and the names of
     the maze's ``landmarks``."""
-    schema = RECORDING.with_circuit(circuit)
+    schema = RECORDING.with_circuit(circuit).extended(variables=spike_count_variables(circuit))
     dims = []
     if steps is not None:
         dims.append(Dim("time", "", size=int(steps)))
     if landmarks is not None:
         dims.append(Dim("landmark", "", tuple(str(name) for name in landmarks)))
     return schema.extended(dims=dims)
+
+
+def spiking_pools(circuit) -> dict[str, int]:
+    """Each pool of spiking neurons of ``circuit`` (``dorsal.gpi``, ``ventral.stn``, ...) and
+    its number of neurons (channels x neurons per channel); empty for a rate-coded brain."""
+    return {
+        name: int(spec.n) * int(spec.population.neurons)
+        for name, spec in circuit.populations.items()
+        if getattr(spec, "spiking", False) and getattr(spec.population, "neurons", None)
+    }
+
+
+def spike_count_variables(circuit) -> tuple[Variable, ...]:
+    """``<pool>_spike_count`` for each spiking pool of ``circuit``: the spikes of all its neurons
+    over each control step, kept by every run (``recorded="always"``), also a study's batch
+    without a full recording, for the pools' mean firing rates
+    (:mod:`neurorat.studies.firing_rates`)."""
+    return tuple(
+        _v(f"{name}_spike_count", T, "spikes",
+           f"spikes of all {n} neurons of {name} over the control step",
+           f"brain.{name}_spike_count", always=True)
+        for name, n in spiking_pools(circuit).items()
+    )  # fmt: skip
 
 
 def default_plus_maze_schema() -> Schema:

@@ -224,7 +224,8 @@ class StudyPlan:
         if not self.n_todo:
             return 0.0
         key = (self.protocol.name, self.protocol.physics)
-        return COMPILE_SECONDS.get(key, 0.0) + self.steps_left / RATES.get(key, 1000.0)
+        rate = RATES.get(key, 1000.0) / self.protocol.cost_factor
+        return COMPILE_SECONDS.get(key, 0.0) + self.steps_left / rate
 
     @property
     def run_bytes(self) -> int:

@@ -98,6 +98,8 @@ class StudyProtocol:
     extra_values: int = 0
     """Numbers per run besides the scalar metrics (the per-run arrays)."""
     physics: str = "none"
+    cost_factor: float = 1.0
+    """How many times slower than the measured rate of its kind a run is (the estimate)."""
     circuit = None
     dt: float = 1.0
     steps_per_run: int = 0
@@ -217,17 +219,32 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
 
 
 @functools.lru_cache(maxsize=2)
-def _plus_maze_experiment(physics: str, stages: tuple):
-    """One compiled experiment per (physics, protocol), reused across studies in a process."""
+def _plus_maze_experiment(physics: str, stages: tuple, brain: tuple = ()):
+    """One compiled experiment per (physics, protocol, brain), reused across studies in a
+    process; ``brain``: the ``BrainConfig`` fields that differ from the default."""
+    from neurorat.agent.brain import BrainConfig
     from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
 
     protocol = PlusMazeProtocol(**dict(stages))
-    return PlusMazeExperiment(physics, protocol=protocol)
+    return PlusMazeExperiment(physics, protocol=protocol, config=BrainConfig(**dict(brain)))
+
+
+BRAIN_OPTIONS = {"neurons": "rate", "neurons_per_channel": 100}
+"""The plus-maze study's options that build its brain (``BrainConfig`` fields, checked as the
+parameters ``brain.neurons`` and ``brain.neurons_per_channel``): ``neurons="lif"`` makes every
+rat a spiking rat, whose study also reports each pool's firing rate
+(:mod:`neurorat.studies.firing_rates`)."""
+
+SPIKING_SLOWDOWN = 42.0
+"""A spiking rat of 50 neurons per channel against a rate rat in the same batch
+(benchmarks/bench_spiking.py, docs/spiking.md "Speed"); the estimate scales it with the pool
+size."""
 
 
 class PlusMazeStudy(StudyProtocol):
     """The plus-maze replication as a study protocol (options: the
-    :class:`~neurorat.experiments.plus_maze.PlusMazeProtocol` fields)."""
+    :class:`~neurorat.experiments.plus_maze.PlusMazeProtocol` fields, and
+    :data:`BRAIN_OPTIONS`)."""
 
     name = "plus_maze"
     metrics = METRICS
@@ -243,23 +260,51 @@ class PlusMazeStudy(StudyProtocol):
     def __init__(self, physics: str, options=None):
         from neurorat.agent.brain import BrainConfig, brain_circuit, brain_parameters
         from neurorat.experiments.plus_maze import PlusMazeProtocol
+        from neurorat.experiments.plus_maze_records import spiking_pools
+        from neurorat.parameters import ParameterError
+
+        from .firing_rates import firing_rate_metrics
 
         self.physics = physics
-        defaults = dataclasses.asdict(PlusMazeProtocol())
-        self.options = _check_options(options, defaults, self.name)
+        defaults = {**dataclasses.asdict(PlusMazeProtocol()), **BRAIN_OPTIONS}
+        merged = _check_options(options, defaults, self.name)
+        brain = {k: merged.pop(k) for k in BRAIN_OPTIONS}
+        try:
+            checked = brain_parameters().check({f"brain.{k}": v for k, v in brain.items()})
+        except ParameterError as error:
+            raise StudyError(f"protocol {self.name!r}: {error}") from None
+        self.stages = merged
+        """The protocol's stage lengths."""
+        self.brain_options = {k: v for k, v in brain.items() if v != BRAIN_OPTIONS[k]}
+        """The :data:`BRAIN_OPTIONS` that differ from the default (empty: the rate rat)."""
+        self.options = {**self.stages, **self.brain_options}
+        """The options that rebuild this protocol (a distributed worker's)."""
         # conditions are checked against the brain's description; the experiment (its
         # environment and compiled brain) is built when a batch first needs it
-        self.config = BrainConfig()
+        self.config = BrainConfig(**{p.split(".", 1)[1]: v for p, v in checked.items()})
         self.circuit = brain_circuit(self.config)
         self.space = brain_parameters(self.config, self.circuit)
         self.dt = float(self.config.control_dt)
-        self.steps_per_run = int(PlusMazeProtocol(**self.options).total)
+        self.steps_per_run = int(PlusMazeProtocol(**self.stages).total)
         self._entries = None
+        self.pools = spiking_pools(self.circuit)
+        """Each spiking pool and its neurons (empty for a rate-coded rat)."""
+        if self.pools:  # a spiking rat: its pools' firing rates are metrics too
+            rates = firing_rate_metrics(self.pools)
+            self.metrics = METRICS.extended(variables=rates.variables)
+            self.metric_docs = {**docs_of(METRICS), **docs_of(rates)}
+            neurons = int(self.config.neurons_per_channel)
+            self.cost_factor = SPIKING_SLOWDOWN * max(1.0, neurons / 50)
+            self.trace_bytes_per_step = PlusMazeStudy.trace_bytes_per_step + 4 * len(self.pools)
 
     @property
     def experiment(self):
         """The compiled closed loop (one per physics and stage lengths in a process)."""
-        return _plus_maze_experiment(self.physics, tuple(sorted(self.options.items())))
+        return _plus_maze_experiment(
+            self.physics,
+            tuple(sorted(self.stages.items())),
+            tuple(sorted(self.brain_options.items())),
+        )
 
     def parameters(self) -> dict:
         """The protocol's stage lengths, the brain configuration, the control step and the
@@ -312,6 +357,8 @@ class PlusMazeStudy(StudyProtocol):
         """One vmapped closed-loop batch; metrics from each run's own Dataset."""
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
 
+        from .firing_rates import mean_firing_rates
+
         exp = self.experiment  # conditions keep their parameter settings: the brain applies them
         pairs = [(self.condition(Lesion.parse(lesion)), seed) for lesion, seed in pairs]
         records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
@@ -320,6 +367,8 @@ class PlusMazeStudy(StudyProtocol):
             one = {k: v[i] for k, v in records.items()}
             ds = exp.to_dataset(one, seeds=[seed], lesions=[lesion], batched=False)
             metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(ds))
+            if self.pools:
+                metrics |= mean_firing_rates(ds, self.pools)
             recording = _strip(ds) if record else None
             results.append({"metrics": metrics, "extra": extra, "recording": recording})
         return results
