@@ -97,8 +97,8 @@ def _parse_seeds(ctx, param, value):
     default="rate",
     show_default=True,
     help="plus-maze: rate-coded rats, or spiking rats (both basal ganglia as pools of LIF "
-    "neurons, brain.neurons=lif; about 42x slower with 50 neurons per channel), whose study "
-    "also reports every pool's mean firing rate and its change from sham "
+    "neurons, brain.neurons=lif; 40-110x slower than rate rats with 50 neurons per channel), "
+    "whose study also reports every pool's mean firing rate and its change from sham "
     "(OUT/firing_rates.md; docs/spiking.md).",
 )
 @click.option(

@@ -235,10 +235,11 @@ parameters ``brain.neurons`` and ``brain.neurons_per_channel``): ``neurons="lif"
 rat a spiking rat, whose study also reports each pool's firing rate
 (:mod:`neurorat.studies.firing_rates`)."""
 
-SPIKING_SLOWDOWN = 42.0
-"""A spiking rat of 50 neurons per channel against a rate rat in the same batch
-(benchmarks/bench_spiking.py, docs/spiking.md "Speed"); the estimate scales it with the pool
-size."""
+SPIKING_SLOWDOWN = 110.0
+"""How many times fewer rat-steps/s a batch of spiking rats (50 neurons per channel) runs than
+the kinematic rate: 196 rat-steps/s at 16 lanes (``benchmarks/profile_brain_step.py --neurons
+lif``, docs/benchmarks.md) against the 22,000 of :data:`neurorat.studies.core.RATES`; the
+estimate scales it with the pool size (the compile, a few minutes, is not in it)."""
 
 
 class PlusMazeStudy(StudyProtocol):
