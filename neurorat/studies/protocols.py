@@ -235,11 +235,12 @@ parameters ``brain.neurons`` and ``brain.neurons_per_channel``): ``neurons="lif"
 rat a spiking rat, whose study also reports each pool's firing rate
 (:mod:`neurorat.studies.firing_rates`)."""
 
-SPIKING_SLOWDOWN = 110.0
+SPIKING_SLOWDOWN = 90.0
 """How many times fewer rat-steps/s a batch of spiking rats (50 neurons per channel) runs than
-the kinematic rate: 196 rat-steps/s at 16 lanes (``benchmarks/profile_brain_step.py --neurons
-lif``, docs/benchmarks.md) against the 22,000 of :data:`neurorat.studies.core.RATES`; the
-estimate scales it with the pool size (the compile, a few minutes, is not in it)."""
+the kinematic rate: 306 and 196 rat-steps/s at 16 lanes, at load 1.2-1.6 and 4-5
+(``benchmarks/profile_brain_step.py --neurons lif``, docs/benchmarks.md), against the 22,000 of
+:data:`neurorat.studies.core.RATES` (72x and 112x); the estimate scales it with the pool size
+(the compile, a few minutes, is not in it)."""
 
 
 class PlusMazeStudy(StudyProtocol):
