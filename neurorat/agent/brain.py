@@ -782,13 +782,14 @@ class RatBrain:
         outputs the rest of the brain reads and the place cells' neurons after them. A spiking
         pool's output is its decoded rate averaged over the control step's steps (read once per
         50 ms, the decoded rate of a few regularly firing neurons would alias into slow
-        sawtooth waves, and selection would follow the sampling phase), and ``<name>_spikes``
-        is each neuron's spike count over the control step (a spike counts where the pool's
-        output gain is above 0, as a spike train's ``> 0``: a silenced pool counts none).
-        ``place_cells_spikes`` is each place cell's spike count over the control step, its
-        neuron driven at every step by that step's (lesioned) place-cell output
-        (:func:`~neurorat.agent.hippocampus.fire_place_cells`); the neurons only observe.
-        Every other output is the last step's."""
+        sawtooth waves, and selection would follow the sampling phase), ``<name>_spikes`` is
+        each neuron's spike count over the control step (a spike counts where the pool's output
+        gain is above 0, as a spike train's ``> 0``: a silenced pool counts none) and
+        ``<name>_spike_count`` their sum over the pool's neurons and channels (what a batch
+        keeps for the mean firing rates). ``place_cells_spikes`` is each place cell's spike
+        count over the control step, its neuron driven at every step by that step's (lesioned)
+        place-cell output (:func:`~neurorat.agent.hippocampus.fire_place_cells`); the neurons
+        only observe. Every other output is the last step's."""
         pools = tuple(k[: -len("_spikes")] for k in self._spikes)
         neurons, peak_rate = self.place_neurons, params.hippocampus.peak_rate
 
@@ -813,8 +814,9 @@ class RatBrain:
         place = hip.fire_place_cells(neurons, place, out["place_cells"], peak_rate, self.dt)
         spikes = {k: sums[k] + (out[k] > 0) for k in self._spikes}
         spikes[PLACE_SPIKES] = sums[PLACE_SPIKES] + place.spikes
+        counts = {f"{k}_spike_count": jnp.sum(spikes[f"{k}_spikes"]) for k in pools}
         rates = {k: (sums[k] + out[k]) / self.substeps for k in pools}
-        return circuit_state, {**out, **spikes, **rates}, place
+        return circuit_state, {**out, **spikes, **counts, **rates}, place
 
 
 REST_DURATION = 2.0

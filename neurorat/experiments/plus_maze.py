@@ -271,7 +271,7 @@ class PlusMazeExperiment:
         records |= self._final_records(final)
         return {k: v[:n] for k, v in records.items()}
 
-    def _lane_params(self, conditions, entries) -> dict:
+    def _lane_params(self, conditions, entries) -> HostLanes:
         """Each lane's brain parameters, stacked on the host: computed once per distinct
         condition (a study's batch holds a few conditions over many seeds; conditions checked
         by :meth:`check_lesion` against this experiment are the same when their labels are)
@@ -280,25 +280,22 @@ class PlusMazeExperiment:
         for condition in conditions:
             distinct.setdefault(str(condition), condition)
         labels = list(distinct)
-        computed = [
-            jax.tree.map(_host, self.brain.params(distinct[label], entries=entries))
-            for label in labels
-        ]
-        index = np.asarray([labels.index(str(condition)) for condition in conditions])
-        return jax.tree.map(lambda *xs: np.stack(xs)[index], *computed)
+        computed = HostLanes.stack(
+            [self.brain.params(distinct[label], entries=entries) for label in labels]
+        )
+        return computed.take([labels.index(str(condition)) for condition in conditions])
 
-    def _lane_initial(self, seeds):
+    def _lane_initial(self, seeds) -> HostLanes:
         """Each lane's initial state (:meth:`initial`), stacked on the host. Many seeds are set
         up by one compiled, vmapped program (bit for bit the states :meth:`initial` gives one
         seed at a time, ``tests/agent/test_lane_setup.py``); a few, one at a time, which
         needs no compile."""
         if len(set(seeds)) <= VMAPPED_SETUP_SEEDS:
-            states = [self.initial(seed) for seed in seeds]
-            return jax.tree.map(lambda *xs: np.stack([_host(x) for x in xs]), *states)
+            return HostLanes.stack([self.initial(seed) for seed in seeds])
         if "initial" not in self._compiled:
             self._compiled["initial"] = jax.jit(jax.vmap(self.initial))
         states = self._compiled["initial"](jnp.asarray(np.asarray(seeds, dtype=np.uint32)))
-        return jax.tree.map(_host, states)
+        return HostLanes.of(states)
 
     def check_lesion(self, lesion):
         """``lesion`` resolved once into a :class:`~neurorat.agent.brain.BrainCondition`:
@@ -373,11 +370,10 @@ class PlusMazeExperiment:
         their step records are joined on the host. Returns the step records and the final
         carry (NumPy)."""
         total = self.protocol.total
-        lanes = jax.tree.leaves(carry)[0].shape[0]
-        size = lanes // groups
+        size = carry.lanes // groups
 
-        def part(tree, g):
-            return jax.device_put(jax.tree.map(lambda x: x[g * size : (g + 1) * size], tree))
+        def part(lanes: HostLanes, g):
+            return lanes.device_tree(slice(g * size, (g + 1) * size))
 
         params = [part(params, g) for g in range(groups)]
         carries = [part(carry, g) for g in range(groups)]
@@ -423,7 +419,9 @@ class PlusMazeExperiment:
                 pool.shutdown()
         join = np.concatenate if spool is None else _concatenate_on_disk
         records = {k: join([p[k] for p in pieces], axis=1) for k in pieces[0]}
-        final = jax.tree.map(lambda *xs: np.concatenate([np.asarray(x) for x in xs]), *carries)
+        final = (
+            carries[0] if groups == 1 else jax.tree.map(lambda *xs: jnp.concatenate(xs), *carries)
+        )
         return records, final
 
     def _final_records(self, carry) -> dict:
@@ -543,3 +541,41 @@ def _stack(trees):
 def _host(x) -> np.ndarray:
     """``x`` as a NumPy array of the dtype JAX gives it (a Python float becomes float32)."""
     return np.asarray(jnp.asarray(x))
+
+
+@dataclasses.dataclass(frozen=True)
+class HostLanes:
+    """A pytree's leaves stacked on the host, lanes first, with its structure: a batch's
+    parameters or states before they go to the device, group by group (kept as flat NumPy
+    leaves, so that no pytree node is rebuilt around NumPy arrays: some check those)."""
+
+    treedef: object
+    leaves: tuple
+
+    @classmethod
+    def stack(cls, trees) -> HostLanes:
+        """Equal-structured ``trees`` stacked leaf by leaf (the values of ``jnp.stack``)."""
+        flat = [jax.tree_util.tree_flatten(tree) for tree in trees]
+        treedef = flat[0][1]
+        leaves = tuple(np.stack([_host(f[0][i]) for f in flat]) for i in range(len(flat[0][0])))
+        return cls(treedef, leaves)
+
+    @classmethod
+    def of(cls, tree) -> HostLanes:
+        """A batched pytree (lanes first) brought to the host."""
+        leaves, treedef = jax.tree_util.tree_flatten(tree)
+        return cls(treedef, tuple(_host(x) for x in leaves))
+
+    @property
+    def lanes(self) -> int:
+        return self.leaves[0].shape[0]
+
+    def take(self, index) -> HostLanes:
+        """The lanes ``index`` (a sequence of lane indices), in that order."""
+        index = np.asarray(index)
+        return HostLanes(self.treedef, tuple(x[index] for x in self.leaves))
+
+    def device_tree(self, lanes: slice = slice(None)):
+        """The pytree of the lanes ``lanes``, its leaves on the device."""
+        leaves = jax.device_put([x[lanes] for x in self.leaves])
+        return jax.tree_util.tree_unflatten(self.treedef, leaves)

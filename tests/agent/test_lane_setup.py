@@ -25,10 +25,10 @@ def _assert_trees_equal(got, want):
 
 def test_many_seeds_are_set_up_as_each_seed_alone(experiment):
     seeds = list(range(plus_maze.VMAPPED_SETUP_SEEDS + 3)) + [2**32 - 1]
-    batched = experiment._lane_initial(seeds)  # the vmapped program
+    batched = experiment._lane_initial(seeds).device_tree()  # the vmapped program
     alone = plus_maze._stack([experiment.initial(seed) for seed in seeds])
     _assert_trees_equal(batched, alone)
-    few = experiment._lane_initial(seeds[:2])  # one seed at a time
+    few = experiment._lane_initial(seeds[:2]).device_tree()  # one seed at a time
     _assert_trees_equal(few, plus_maze._stack([experiment.initial(s) for s in seeds[:2]]))
 
 
@@ -36,7 +36,7 @@ def test_lane_parameters_are_each_conditions_own(experiment):
     sham, amygdala = experiment.check_lesion("sham"), experiment.check_lesion("amygdala")
     lanes = [sham, amygdala, sham, amygdala, amygdala]
     entries = experiment.brain.lesion_entries(lanes)
-    got = experiment._lane_params(lanes, entries)
+    got = experiment._lane_params(lanes, entries).device_tree()
     want = plus_maze._stack([experiment.brain.params(c, entries=entries) for c in lanes])
     _assert_trees_equal(got, want)
     # and the two conditions' lanes really differ (the silenced amygdala's gain)
