@@ -20,6 +20,11 @@ from pathlib import Path
 
 DEFAULT_CACHE = Path.home() / ".cache" / "neurorat" / "jax"
 
+EXPORTED = "exported"
+"""The subfolder of the cache folder that holds exported traced programs (:mod:`neurorat._export`)."""
+
+_folder: Path | None = None
+
 
 def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | None:
     """Point JAX's persistent compilation cache at ``path`` (default ``$NEURORAT_JAX_CACHE`` or
@@ -38,4 +43,20 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | No
     # of a warm start-up when they are not kept (docs/benchmarks.md)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    global _folder
+    _folder = folder
     return folder
+
+
+def exported_folder() -> Path | None:
+    """Where traced programs are kept (:mod:`neurorat._export`): the subfolder ``exported`` of
+    the folder :func:`enable_compilation_cache` last switched the persistent cache on in, or None
+    while it is off (an exported program saves its tracing, but its compile only where the
+    persistent cache holds it)."""
+    if _folder is None:
+        return None
+    import jax
+
+    if jax.config.jax_compilation_cache_dir != str(_folder):  # pointed elsewhere since
+        return None
+    return _folder / EXPORTED

@@ -30,6 +30,8 @@ import numpy as np
 import xarray as xr
 
 from neurorat._chunks import scan_in_chunks
+from neurorat._export import Unstable, exported_runner, fingerprint
+from neurorat._jax_setup import exported_folder
 from neurorat._kernels import argsort, carry_bytes, loop_runner
 from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
@@ -214,14 +216,44 @@ class PlusMazeExperiment:
 
             # one flat batch axis over (lesion, seed) pairs: params and carry both batched
             lanes = jax.vmap(chunk, in_axes=(0, 0, None))
-            lane_bytes = carry_bytes(self.initial(0))
-            self._compiled[full] = loop_runner(
-                lanes,
-                carry_argument=1,
-                allowed=not full,
-                max_bytes=(ONE_KERNEL_LANES + 1) * lane_bytes,
-            )
+            if full:
+                # a recorded run (the CLI's) keeps XLA's default runtime; its traced program is
+                # kept on disk, so a later process neither traces nor lowers it (_export)
+                self._compiled[full] = exported_runner(
+                    jax.jit(lanes),
+                    name="plus-maze-recorded",
+                    config=self._fingerprint(),
+                    folder=exported_folder(),
+                    carry_argument=1,
+                )
+            else:
+                lane_bytes = carry_bytes(self.initial(0))
+                self._compiled[full] = loop_runner(
+                    lanes,
+                    carry_argument=1,
+                    max_bytes=(ONE_KERNEL_LANES + 1) * lane_bytes,
+                )
         return self._compiled[full]
+
+    def _fingerprint(self) -> str | None:
+        """What the traced closed loop depends on besides neurorat's sources and its arguments
+        (:func:`neurorat._export.fingerprint`): physics, protocol, brain configuration, maze,
+        rewards and the brain's parameters; None where some part has no stable description (the
+        program is then traced in every process)."""
+        try:
+            env = self.env
+            return fingerprint(
+                self.physics,
+                self.protocol,
+                self.brain.config,
+                self.brain._modules,
+                self.brain._settings,
+                env.maze,
+                (env.rewards, env.control_dt, env.shuffle_rewards, env.initial_charge),
+                getattr(env.rat, "_backend", None),  # the Brax pipeline
+            )
+        except Unstable:
+            return None
 
     def run_pairs(
         self,

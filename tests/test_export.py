@@ -1,0 +1,138 @@
+"""Traced programs kept on disk (neurorat._export): the same results bit for bit, a key that
+changes with what the program depends on, and a bad file traced again."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neurorat import _export
+from neurorat._export import Unstable, exported_runner, fingerprint, program_key
+from neurorat.experiments import plus_maze
+from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+
+
+def _loop(params, carry, ks):
+    def body(c, k):
+        x = c["x"] * params + jnp.sin(k.astype(jnp.float32)) * 1e-3
+        return {"x": x, "n": c["n"] + 1}, {"x": x, "twice": 2 * x}
+
+    return jax.lax.scan(body, carry, ks)
+
+
+def _arguments(n=3):
+    carry = {"x": jnp.linspace(0.1, 0.9, n), "n": jnp.zeros((), jnp.int32)}
+    return jnp.float32(0.999), carry, jnp.arange(50, dtype=jnp.int32)
+
+
+def _runner(folder, config="config"):
+    return exported_runner(
+        jax.jit(_loop), name="test-loop", config=config, folder=folder, carry_argument=1
+    )
+
+
+def _same(a, b):
+    la, lb = jax.tree.leaves(a), jax.tree.leaves(b)
+    assert jax.tree.structure(a) == jax.tree.structure(b)
+    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(la, lb, strict=True))
+
+
+def test_an_exported_program_gives_the_traced_results_and_is_read_back(tmp_path):
+    args = _arguments()
+    traced = jax.jit(_loop)(*args)
+    first = _runner(tmp_path)
+    assert _same(first(*args), traced)
+    assert first.loaded() == 0
+    assert len(list(tmp_path.glob(f"test-loop-*{_export.SUFFIX}"))) == 1
+    again = _runner(tmp_path)  # as a later process: nothing traced in memory
+    assert _same(again(*args), traced)
+    assert again.loaded() == 1
+
+
+def test_the_key_changes_with_configuration_shapes_and_dtypes(tmp_path):
+    args = _arguments()
+    key = _runner(tmp_path).key(*args)
+    assert key == _runner(tmp_path).key(*_arguments())
+    assert key != _runner(tmp_path, config="other").key(*args)
+    assert key != _runner(tmp_path).key(*_arguments(n=4))
+    p, carry, ks = args
+    assert key != _runner(tmp_path).key(p, carry, ks.astype(jnp.int16))
+    assert key != _runner(tmp_path).key(p, {"x": carry["x"], "m": carry["n"]}, ks)  # tree
+    assert program_key("a", "c", args) != program_key("b", "c", args)
+
+
+def test_the_key_changes_with_the_sources(tmp_path, monkeypatch):
+    args = _arguments()
+    key = program_key("test-loop", "config", args)
+    monkeypatch.setattr(_export, "source_fingerprint", lambda: "edited")
+    assert program_key("test-loop", "config", args) != key
+
+
+def test_a_corrupt_or_foreign_file_is_traced_again(tmp_path):
+    args = _arguments()
+    traced = jax.jit(_loop)(*args)
+    runner = _runner(tmp_path)
+    path = tmp_path / f"test-loop-{runner.key(*args)}{_export.SUFFIX}"
+    path.write_bytes(b"not an exported program")
+    assert _same(runner(*args), traced)
+    assert runner.loaded() == 0
+    assert _runner(tmp_path)(*args) is not None and path.read_bytes() != b"not an exported program"
+
+
+def test_without_a_folder_or_a_configuration_nothing_is_exported(tmp_path):
+    args = _arguments()
+    for runner in (_runner(None), _runner(tmp_path, config=None)):
+        assert runner.key(*args) is None
+        assert _same(runner(*args), jax.jit(_loop)(*args))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_fingerprint_describes_values_not_objects():
+    assert fingerprint(PlusMazeProtocol(), np.arange(3)) == fingerprint(
+        PlusMazeProtocol(), np.arange(3)
+    )
+    assert fingerprint(PlusMazeProtocol()) != fingerprint(PlusMazeProtocol(recall=10))
+    assert fingerprint(np.arange(3)) != fingerprint(np.arange(3.0))
+    assert fingerprint({"a": 1, "b": 2}) == fingerprint({"b": 2, "a": 1})
+    with pytest.raises(Unstable, match="object"):
+        fingerprint(object())
+
+
+SHORT = PlusMazeProtocol(20, 20, 20)
+
+
+def test_the_plus_maze_configuration_changes_the_key():
+    base = PlusMazeExperiment("kinematic", protocol=SHORT)._fingerprint()
+    assert base is not None
+    assert base == PlusMazeExperiment("kinematic", protocol=SHORT)._fingerprint()
+    assert base != PlusMazeExperiment("kinematic")._fingerprint()  # protocol
+    changed = PlusMazeExperiment(
+        "kinematic", protocol=SHORT, parameters={"motor.fap_duration": 0.5}
+    )
+    assert base != changed._fingerprint()  # a brain parameter
+    small = PlusMazeExperiment("kinematic", protocol=SHORT, parameters={"brain.capacity": 64})
+    assert base != small._fingerprint()  # the brain's configuration
+    maze = plus_maze.maze_for_brain()
+    wider = type(maze)(**{**maze.__dict__, "arm_width": 0.5})
+    assert base != PlusMazeExperiment("kinematic", protocol=SHORT, maze=wider)._fingerprint()
+
+
+@pytest.mark.slow  # compiles the closed loop twice (traced and exported)
+def test_a_recorded_run_through_an_exported_program_equals_the_traced_one(tmp_path, monkeypatch):
+    def recorded(folder):
+        monkeypatch.setattr(plus_maze, "exported_folder", lambda: folder)
+        experiment = PlusMazeExperiment("kinematic", protocol=SHORT)
+        ds = experiment.run(3, "amygdala", full=True, chunk_steps=25)
+        return ds, experiment._runner(True).loaded()
+
+    traced, _ = recorded(None)
+    exported, loaded = recorded(tmp_path)
+    assert loaded == 0 and list(tmp_path.iterdir())
+    read_back, loaded = recorded(tmp_path)
+    assert loaded == 2  # the chunks of 25 and of 10 steps
+    for ds in (exported, read_back):
+        assert set(ds.data_vars) == set(traced.data_vars)
+        for name in traced.data_vars:
+            assert np.array_equal(ds[name].values, traced[name].values, equal_nan=True), name
