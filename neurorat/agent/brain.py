@@ -802,17 +802,51 @@ its 40 ms synapse, so the threshold is not one sample of a fluctuating rate."""
 
 
 def _resting_levels(config: BrainConfig):
-    """Resting GPi output of the dorsal (4) and ventral (9) basal ganglia, zero salience."""
-    from neurorat.circuits.selection import resting_level
+    """Resting GPi output of the dorsal (4) and ventral (9) basal ganglia, zero salience.
 
+    A rate loop's rest is its GPi output after :data:`REST_DURATION` seconds of zero salience
+    at the brain's circuit step, as :func:`~neurorat.circuits.selection.resting_level` gives it;
+    both loops are measured by one compiled program (:func:`_rate_rests`), the same values bit
+    for bit (``tests/agent/test_resting_levels.py``)."""
     if config.neurons != "rate":
         return [_spiking_rest(loop_circuit(config, loop)) for loop in TUNING_SEEDS]
     dt = config.control_dt / config.substeps
-    rests = []
-    for n in (4, len(ORIENTING)):
-        bg = basal_ganglia(n, dopamine=config.dopamine, variant=config.variant)
-        rests.append(np.asarray(resting_level(bg, dt=dt, duration=2.0).values, np.float32))
-    return rests
+    loops = [
+        basal_ganglia(n, dopamine=config.dopamine, variant=config.variant)
+        for n in (4, len(ORIENTING))
+    ]
+    return [np.asarray(rest, np.float32) for rest in _rate_rests(loops, dt)]
+
+
+def _rate_rests(loops, dt: float) -> list:
+    """The final GPi output of each rate circuit in ``loops`` after :data:`REST_DURATION`
+    seconds of zero salience at step ``dt`` (noise seed 0), all in one jitted program: each
+    loop runs the chunk runner :func:`~neurorat.simulation.simulate` uses, from the state and
+    parameters it builds, so the values are its own. Eagerly that was ~270 small programs
+    traced and compiled or loaded one by one (``docs/benchmarks.md``)."""
+    compiled = [compile_circuit(bg, dt) for bg in loops]
+    steps = int(round(REST_DURATION / dt))
+    params = [c.params(resolve_lesion(None, c.description, dt, steps=steps)) for c in compiled]
+    zeros = [np.zeros((steps, bg.inputs["salience"].size), np.float32) for bg in loops]
+    key = (tuple(id(c) for c in compiled), steps)
+    if key not in _REST_PROGRAMS:
+
+        def rests(params, zeros, keys):
+            out = []
+            for c, p, zero in zip(compiled, params, zeros, strict=True):
+                state = jax.tree.map(lambda a: a[0], jax.vmap(c.initial_state)(keys))
+                runner = c.runner(("gpi",), False, False, False)
+                _, records = runner(p, state, {"salience": zero})
+                out.append(records["gpi"][-1])
+            return out
+
+        _REST_PROGRAMS.clear()  # one brain's loops at a time (compiled circuits are cached)
+        _REST_PROGRAMS[key] = (compiled, jax.jit(rests))
+    _, program = _REST_PROGRAMS[key]
+    return program(params, zeros, jnp.stack([jax.random.PRNGKey(0)]))
+
+
+_REST_PROGRAMS: dict = {}
 
 
 def _spiking_rest(bg) -> np.ndarray:

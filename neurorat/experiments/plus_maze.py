@@ -147,7 +147,12 @@ class PlusMazeExperiment:
     def initial(self, seed):
         """Environment, brain and protocol state for ``seed`` (start orientation, reward
         mapping, noise)."""
-        k_env, k_brain = jax.random.split(jax.random.PRNGKey(seed))
+        if "initial" not in self._compiled:  # one program, not ~100 eager operations
+            self._compiled["initial"] = jax.jit(self._initial)
+        return self._compiled["initial"](jax.random.PRNGKey(seed))
+
+    def _initial(self, key):
+        k_env, k_brain = jax.random.split(key)
         env_state = self.env.reset(k_env)
         mapping = env_state.info["task"].arm_reward
         if not self.protocol.pretraining_rewards:
@@ -503,4 +508,11 @@ def _concatenate_on_disk(pieces, axis: int):
 
 
 def _stack(trees):
+    """The pytrees ``trees`` (of one structure) stacked leaf by leaf along a new leading axis,
+    as one compiled program (eagerly: one program per leaf, ~240 for the closed loop's carry)."""
+    return _stacked(*trees)
+
+
+@jax.jit
+def _stacked(*trees):
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
