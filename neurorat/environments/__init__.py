@@ -10,11 +10,15 @@ Public API::
     rollout, tour, steer                scripted / open-loop runs
     plot_maze                           top-view figure
     RLWrapper, RelightWrapper           for RL trainers: flat obs, resettable task, recall trials
+    Env, State                          Brax's environment interface (neurorat.environments.base)
+
+Brax (and with it MuJoCo and MJX) is imported only where it is used: Brax physics
+(``PlusMaze("brax")``) and the RL wrappers, which load on first use.
 """
 
-# First: Brax, with MJX's "Failed to import warp" lines dropped (see _brax_import).
-from neurorat.environments import _brax_import  # noqa: F401, I001
+import importlib
 
+from neurorat.environments.base import Env, State
 from neurorat.environments.kinematic import KinematicState
 from neurorat.environments.maze import ARM_NAMES, Landmark, Maze, Robot, wall_segments
 from neurorat.environments.observation import Observation
@@ -29,12 +33,17 @@ from neurorat.environments.task import (
     set_lights,
 )
 from neurorat.environments.vision import Vision
-from neurorat.environments.wrappers import (
-    RelightWrapper,
-    RLWrapper,
-    flatten_observation,
-    observation_layout,
-)
+
+_WRAPPERS = ("RLWrapper", "RelightWrapper", "flatten_observation", "observation_layout")
+"""Names of :mod:`neurorat.environments.wrappers`, which imports Brax: loaded on first use."""
+
+
+def __getattr__(name: str):
+    if name in _WRAPPERS:
+        value = getattr(importlib.import_module("neurorat.environments.wrappers"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'neurorat.environments' has no attribute {name!r}")
 
 
 def plot_maze(*args, **kwargs):
@@ -48,6 +57,7 @@ __all__ = [
     "ARM_NAMES",
     "DEFAULT_PHYSICS",
     "DEFAULT_REWARDS",
+    "Env",
     "KinematicState",
     "Landmark",
     "Maze",
@@ -57,6 +67,7 @@ __all__ = [
     "RLWrapper",
     "RelightWrapper",
     "Robot",
+    "State",
     "TaskState",
     "Vision",
     "flatten_observation",

@@ -11,6 +11,11 @@ then the two wheel hinges); ``ctrl`` = (left, right) wheel angular speed targets
 
 from __future__ import annotations
 
+# First: Brax, with MJX's "Failed to import warp" lines dropped (see _brax_import).
+from neurorat.environments import _brax_import  # noqa: F401
+
+# isort: split
+
 import math
 import warnings
 

@@ -5,7 +5,7 @@
 angular speeds in rad/s (NaN -> 0, clipped to +-``Robot.max_wheel_speed``), advances the physics
 by ``control_dt``, applies the task logic and reads the sensors.
 
-State layout (`brax.envs.base.State`):
+State layout (`neurorat.environments.State`, the fields of `brax.envs.base.State`):
 
 - ``pipeline_state``: the backend's physics state (MJX data, or a `KinematicState`);
 - ``obs``: an `Observation` (only what a rat could sense);
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from brax.envs.base import Env, State
 
 from neurorat.constants import (  # noqa: F401  (PHYSICS, DEFAULT_REWARDS: re-exported)
     DEFAULT_PHYSICS,
@@ -30,6 +29,7 @@ from neurorat.constants import (  # noqa: F401  (PHYSICS, DEFAULT_REWARDS: re-ex
     PHYSICS,
     check_physics,
 )
+from neurorat.environments.base import Env, State
 from neurorat.environments.kinematic import KinematicRat
 from neurorat.environments.maze import Maze
 from neurorat.environments.observation import observe

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from brax.envs.base import Env, State
+
+from neurorat.environments.base import Env, State
 
 
 def rollout(env: Env, state: State, actions: jnp.ndarray) -> tuple[State, dict]:

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from brax.envs.base import State
 
+from neurorat.environments.base import State
 from neurorat.environments.geometry import wrap_angle
 from neurorat.environments.maze import Maze, arm_directions
 

@@ -15,8 +15,8 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
-from brax.envs.base import State
 
+from neurorat.environments.base import State
 from neurorat.environments.geometry import segment_distances
 from neurorat.environments.maze import Maze, as_jax, end_wall_index, wall_segments
 from neurorat.environments.touch import centre_floor

@@ -30,6 +30,11 @@ where Brax's ``EpisodeWrapper`` truncates them at ``episode_length``.
 
 from __future__ import annotations
 
+# First: Brax, with MJX's "Failed to import warp" lines dropped (see _brax_import).
+from neurorat.environments import _brax_import  # noqa: F401
+
+# isort: split
+
 import math
 
 import jax
