@@ -167,7 +167,9 @@ def exported_runner(
         call = memo[k]
         if call is None:  # this program could not be exported: traced as before
             return fn(*args)
-        carry, outputs = call(*leaves)
+        # an exported program's results are committed to the device: commit its arguments too,
+        # so the first call and those on its own results are one compiled program, not two
+        carry, outputs = call(*jax.device_put(leaves, jax.devices()[0]))
         return jax.tree.unflatten(carry_tree, carry), outputs
 
     run.key = key
