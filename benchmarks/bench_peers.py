@@ -20,7 +20,7 @@ Install the peers with ``pip install -e '.[peers]'`` (Nengo, RatInABox), then::
     kinematic backend (and one rat on Brax with ``--brax``).
 (d) Start-up: ``neurorat run plus-maze --physics kinematic`` (outputs and figures included) as a
     fresh process, once with an empty compilation cache and once with the cache that run
-    filled (a temporary folder via ``NEURORAT_JAX_CACHE``), and the import of the experiment
+    filled, twice (a temporary folder via ``NEURORAT_JAX_CACHE``), and the import of the experiment
     alone, against the RatInABox run of (b) (issue 13, target 2: cold below 1x its time, warm
     below 0.5x).
 
@@ -155,7 +155,10 @@ def bench_place_cells(args) -> None:
         return cells
 
     t_rib = best_of(ratinabox_run, max(1, args.repeats - 1))
-    record("b", "RatInABox Agent + PlaceCells(n=100)", t_rib)
+    cpu = time.process_time()
+    ratinabox_run()
+    cpu = time.process_time() - cpu
+    record("b", "RatInABox Agent + PlaceCells(n=100)", t_rib, f"cpu {cpu:.1f} s, {_load()}")
 
 
 # ----------------------------------------------------------------------------- (c)
@@ -179,13 +182,24 @@ def bench_plus_maze(args) -> None:
 
 
 # ----------------------------------------------------------------------------- (d)
-def cli_seconds(args: list[str], env: dict) -> float:
-    """Wall-clock seconds of one fresh ``python`` process running ``args``."""
+def cli_seconds(args: list[str], env: dict) -> tuple[float, str]:
+    """Wall-clock seconds of one fresh ``python`` process running ``args``, and a note of its
+    CPU time (user + system, steadier than wall time on a shared machine) and the load."""
+    import resource
     import subprocess
 
-    start = time.perf_counter()
+    def children():
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+
+    cpu, start = children(), time.perf_counter()
     subprocess.run([sys.executable, *args], env=env, check=True, capture_output=True)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    return wall, f"cpu {children() - cpu:.1f} s, {_load()}"
+
+
+def _load() -> str:
+    return "load " + " ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 def bench_start_up(args) -> None:
@@ -197,14 +211,14 @@ def bench_start_up(args) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NEURORAT_JAX_CACHE=str(Path(tmp) / "cache"))
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-        imports = cli_seconds(["-c", "import neurorat.experiments.plus_maze"], env)
-        record("d", "import neurorat.experiments.plus_maze", imports)
-        for label in ("empty cache", "filled cache"):
-            out = Path(tmp) / label.replace(" ", "_")
+        imports, note = cli_seconds(["-c", "import neurorat.experiments.plus_maze"], env)
+        record("d", "import neurorat.experiments.plus_maze", imports, note)
+        for label in ("empty cache", "filled cache", "filled cache, again"):
+            out = Path(tmp) / label.replace(" ", "_").replace(",", "")
             command = ["-c", "from neurorat.cli import main; main()", "run", "plus-maze"]
             command += ["--physics", "kinematic"]
-            seconds = cli_seconds([*command, "--out", str(out)], env)
-            record("d", f"CLI run, {label}", seconds)
+            seconds, note = cli_seconds([*command, "--out", str(out)], env)
+            record("d", f"CLI run, {label}", seconds, note)
 
 
 def versions() -> str:
@@ -242,7 +256,8 @@ def ratios() -> list[str]:
         ("Nengo spiking / neurorat single", find("Nengo BasalGanglia (spiking"), single),
         ("RatInABox / neurorat rat", find("RatInABox"), find("neurorat kinematic rat")),
         ("RatInABox / CLI, empty cache", find("RatInABox"), find("CLI run, empty")),
-        ("RatInABox / CLI, filled cache", find("RatInABox"), find("CLI run, filled")),
+        ("RatInABox / CLI, filled cache", find("RatInABox"), find("CLI run, filled cache")),
+        ("RatInABox / CLI, filled, again", find("RatInABox"), find("CLI run, filled cache, a")),
     ]
     for label, peer, ours in pairs:
         if peer is not None and ours is not None:
