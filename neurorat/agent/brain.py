@@ -826,7 +826,7 @@ def _rate_rests(loops, dt: float) -> list:
     traced and compiled or loaded one by one (``docs/benchmarks.md``)."""
     compiled = [compile_circuit(bg, dt) for bg in loops]
     steps = int(round(REST_DURATION / dt))
-    params = [c.params(resolve_lesion(None, c.description, dt, steps=steps)) for c in compiled]
+    params = [c.params(None) for c in compiled]  # intact (the loops' own sham, not a condition)
     zeros = [np.zeros((steps, bg.inputs["salience"].size), np.float32) for bg in loops]
     key = (tuple(id(c) for c in compiled), steps)
     if key not in _REST_PROGRAMS:
