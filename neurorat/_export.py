@@ -2,21 +2,24 @@
 
 JAX's persistent compilation cache (:mod:`neurorat._jax_setup`) spares a second process the
 compile of a program, but not the tracing and lowering it needs to find the program's cache key:
-for the plus-maze closed loop that is ~3.5 s of every start-up (``docs/benchmarks.md``).
-:func:`exported_runner` keeps the traced program itself: the first process exports it
-(``jax.export``, StableHLO) into the cache folder, a later one reads it back and calls it; its
-compile is then found in the persistent cache as usual. The results are those of the traced
-program bit for bit (``tests/test_export.py``, ``benchmarks/check_closed_loop_identity.py``).
+for the recorded plus-maze closed loop that was 1.5-2 s of CPU in every start-up
+(``docs/benchmarks.md``). :func:`exported_runner` keeps the traced program itself: the first
+process exports it (``jax.export``, StableHLO) into the cache folder, a later one reads it back
+and calls it; its compile is then found in the persistent cache as usual. The results are those
+of the traced program bit for bit (``tests/test_export.py``; the whole protocol in
+``docs/benchmarks.md``, "Start-up").
 
 A stale program is the danger: a file is used only under a key that changes with everything the
-traced program depends on: the bytes of every neurorat source file, the JAX and jaxlib versions,
-the backend and its devices, the JAX settings that change what tracing makes (64-bit mode, the
-PRNG), the caller's configuration (:func:`fingerprint`: for the plus maze its physics, protocol,
-brain configuration, maze and parameters) and the arguments' tree structure, shapes and dtypes.
-A configuration that cannot be fingerprinted (an object with no stable description) is not
-exported. A file that cannot be read, is not an export or does not fit the arguments is traced
-again and written anew (atomically, :func:`neurorat._atomic.atomic_path`). Programs are kept
-only where the persistent cache is on (:func:`neurorat._jax_setup.exported_folder`).
+traced program depends on: the bytes of every neurorat source file; the versions of Python, JAX,
+jaxlib and the packages whose versions can change what tracing makes (:data:`_PACKAGES`); the
+backend and its devices; the JAX settings that change what tracing makes (64-bit mode, the
+PRNG); the caller's configuration (:func:`fingerprint`: for the plus maze its physics,
+protocol, brain configuration, module parameters, maze and rewards); and the arguments' tree
+structure, shapes and dtypes. A configuration that cannot be fingerprinted (an object with no
+stable description) is not exported. A file that cannot be read, is not an export or does not
+fit the arguments is traced again and written anew (atomically,
+:func:`neurorat._atomic.atomic_path`). Programs are kept only where the persistent cache is on
+(:func:`neurorat._jax_setup.exported_folder`).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import enum
 import functools
 import hashlib
 import importlib.util
+import platform
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -105,14 +109,28 @@ def fingerprint(*parts) -> str:
     return hashlib.sha256(_canonical(parts).encode()).hexdigest()
 
 
-def _environment() -> str:
-    import jaxlib
+_PACKAGES = ("jax", "jaxlib", "numpy", "scipy", "brax", "mujoco", "mujoco-mjx", "flax")
+"""Packages whose version can change what tracing makes (constants computed with NumPy, the MJCF
+model MuJoCo compiles for Brax physics): their installed versions are part of the key."""
 
+
+@functools.cache
+def _versions() -> tuple:
+    from importlib import metadata
+
+    found = []
+    for name in _PACKAGES:
+        try:
+            found.append((name, metadata.version(name)))
+        except metadata.PackageNotFoundError:
+            found.append((name, None))
+    return (platform.python_version(), *found)
+
+
+def _environment() -> str:
     devices = [(d.platform, getattr(d, "device_kind", "")) for d in jax.devices()]
     settings = {name: str(getattr(jax.config, name, None)) for name in _JAX_SETTINGS}
-    return _canonical(
-        (jax.__version__, jaxlib.__version__, jax.default_backend(), devices, settings)
-    )
+    return _canonical((jax.__version__, _versions(), jax.default_backend(), devices, settings))
 
 
 def _avals(leaves) -> list:
@@ -127,8 +145,8 @@ def _avals(leaves) -> list:
 
 def program_key(name: str, config: str, args) -> str:
     """The key of the program ``name`` traced for configuration ``config`` (a
-    :func:`fingerprint`) on arguments ``args``: it changes with neurorat's sources, the JAX
-    versions, the backend and its settings, ``config`` and the arguments' structure, shapes and
+    :func:`fingerprint`) on arguments ``args``: it changes with neurorat's sources, the
+    versions of JAX and the packages of :data:`_PACKAGES`, the backend and its settings, ``config`` and the arguments' structure, shapes and
     dtypes."""
     leaves, tree = jax.tree.flatten(args)
     return fingerprint(

@@ -63,11 +63,14 @@ def test_the_key_changes_with_configuration_shapes_and_dtypes(tmp_path):
     assert program_key("a", "c", args) != program_key("b", "c", args)
 
 
-def test_the_key_changes_with_the_sources(tmp_path, monkeypatch):
+def test_the_key_changes_with_the_sources_and_versions(tmp_path, monkeypatch):
     args = _arguments()
     key = program_key("test-loop", "config", args)
     monkeypatch.setattr(_export, "source_fingerprint", lambda: "edited")
-    assert program_key("test-loop", "config", args) != key
+    edited = program_key("test-loop", "config", args)
+    assert edited != key
+    monkeypatch.setattr(_export, "_versions", lambda: ("3.11", ("numpy", "0.0")))
+    assert program_key("test-loop", "config", args) != edited  # another package version
 
 
 def test_a_corrupt_or_foreign_file_is_traced_again(tmp_path):
