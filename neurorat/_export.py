@@ -97,16 +97,48 @@ def _canonical(value) -> str:
             items.sort()
         return f"{type(value).__name__}[" + ",".join(items) + "]"
     text = repr(value)
-    if " at 0x" in text or "object at" in text:
+    name = f"{type(value).__module__}.{type(value).__qualname__}"
+    if " at 0x" not in text and "object at" not in text:
+        return f"{name}:{text}"
+    fields = _fields(value)  # a repr naming an address: describe the object by its fields
+    if fields is None:
         raise Unstable(f"no stable description of {type(value).__qualname__}: {text}")
-    return f"{type(value).__module__}.{type(value).__qualname__}:{text}"
+    return f"{name}({_canonical(fields)})"
+
+
+def _fields(value) -> dict | None:
+    """The attributes of a plain object (its ``__dict__`` or ``__slots__``), or None."""
+    if hasattr(value, "__dict__") and not callable(value):
+        return dict(vars(value))
+    slots = [s for cls in type(value).__mro__ for s in getattr(cls, "__slots__", ())]
+    if slots and all(hasattr(value, s) for s in slots):
+        return {s: getattr(value, s) for s in slots}
+    return None
+
+
+@functools.lru_cache(maxsize=64)
+def tree_description(tree) -> str:
+    """A description of the pytree structure ``tree`` that is the same in every process: node
+    types and their static data (:func:`_canonical`, where ``str(tree)`` can name memory
+    addresses, as MJX's contact data does), then the children."""
+    data = tree.node_data()
+    if data is None:
+        return "*"
+    kind, aux = data
+    children = ",".join(tree_description(child) for child in tree.children())
+    return f"{kind.__module__}.{kind.__qualname__}[{_canonical(aux)}]({children})"
 
 
 def fingerprint(*parts) -> str:
     """SHA-256 of a canonical description of ``parts`` (numbers, strings, arrays by their bytes,
     dataclasses field by field, mappings, sequences): equal in every process for equal values.
-    Raises :class:`Unstable` for an object whose only description is its memory address."""
-    return hashlib.sha256(_canonical(parts).encode()).hexdigest()
+    Raises :class:`Unstable` for an object whose only description is its memory address (or
+    whose attributes refer back to it)."""
+    try:
+        text = _canonical(parts)
+    except RecursionError:
+        raise Unstable("a configuration whose attributes refer back to it") from None
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 _PACKAGES = ("jax", "jaxlib", "numpy", "scipy", "brax", "mujoco", "mujoco-mjx", "flax")
@@ -150,7 +182,7 @@ def program_key(name: str, config: str, args) -> str:
     dtypes."""
     leaves, tree = jax.tree.flatten(args)
     return fingerprint(
-        name, source_fingerprint(), _environment(), config, str(tree), _avals(leaves)
+        name, source_fingerprint(), _environment(), config, tree_description(tree), _avals(leaves)
     )
 
 
@@ -170,7 +202,10 @@ def exported_runner(
     def key(*args):
         if folder is None or config is None or not _SERIALISABLE:
             return None
-        return program_key(name, config, args)
+        try:
+            return program_key(name, config, args)
+        except (Unstable, RecursionError):  # a structure with no stable description: traced
+            return None
 
     def run(*args):
         k = key(*args)

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from neurorat import _export
-from neurorat._export import Unstable, exported_runner, fingerprint, program_key
+from neurorat._export import (
+    Unstable,
+    exported_runner,
+    fingerprint,
+    program_key,
+    tree_description,
+)
 from neurorat.experiments import plus_maze
 from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
 
@@ -139,3 +145,48 @@ def test_a_recorded_run_through_an_exported_program_equals_the_traced_one(tmp_pa
         assert set(ds.data_vars) == set(traced.data_vars)
         for name in traced.data_vars:
             assert np.array_equal(ds[name].values, traced[name].values, equal_nan=True), name
+
+
+class _Wrapped:
+    """Static pytree data whose repr names its address (as MJX's contact data's arrays)."""
+
+    __slots__ = ("array",)
+
+    def __init__(self, array):
+        self.array = array
+
+    def __hash__(self):
+        return hash(self.array.tobytes())
+
+    def __eq__(self, other):
+        if not isinstance(other, _Wrapped):
+            return NotImplemented
+        return np.array_equal(self.array, other.array)
+
+
+@jax.tree_util.register_pytree_node_class
+class _Node:
+    def __init__(self, x, meta):
+        self.x, self.meta = x, meta
+
+    def tree_flatten(self):
+        return (self.x,), self.meta
+
+    @classmethod
+    def tree_unflatten(cls, meta, children):
+        return cls(children[0], meta)
+
+
+def test_a_tree_is_described_by_its_static_values_not_their_addresses():
+    def tree(values):
+        return jax.tree.structure(_Node(jnp.zeros(2), _Wrapped(np.asarray(values))))
+
+    assert " at 0x" in str(tree([1, 2]))  # what str() of the structure would put in the key
+    assert tree_description(tree([1, 2])) == tree_description(tree([1, 2]))
+    assert tree_description(tree([1, 2])) != tree_description(tree([1, 3]))
+    with pytest.raises(Unstable):
+        tree_description(jax.tree.structure(_Node(jnp.zeros(2), lambda: None)))
+    args = _arguments()
+    runner = _runner("unused")
+    unstable = (args[0], _Node(args[1], lambda: None), args[2])
+    assert runner.key(*unstable) is None  # traced, never exported
