@@ -32,6 +32,8 @@ import xarray as xr
 
 from neurorat._chunks import scan_in_chunks
 from neurorat._cores import cores
+from neurorat._export import Unstable, exported_runner, fingerprint
+from neurorat._jax_setup import exported_folder
 from neurorat._kernels import argsort, carry_bytes, loop_runner
 from neurorat._pytree import pytree_dataclass
 from neurorat._seeds import check_seed, check_seeds
@@ -47,15 +49,11 @@ MIN_LANES = 2
 ONE_KERNEL_LANES = 64
 """A study's batch (``full=False``) runs the closed loop as one CPU kernel
 (:func:`neurorat._kernels.one_kernel`: bit-identical results, about 2x the throughput at 2 to 64
-lanes on 2 cores, ``docs/benchmarks.md``) over groups of at most this many lanes, one group
-after another, or side by side on as many threads as there are cores (each call runs on one
-core): a kernel over 256 lanes no longer fits the cache and runs at under half the speed of one
-over 64. A recorded run (``full=True``) keeps XLA's default runtime, which
+lanes on 2 cores, ``docs/benchmarks.md``) over groups of at most this many lanes
+(:func:`lane_groups`), run side by side on a thread per core (each call runs on one core): a
+kernel over 256 lanes no longer fits the cache and runs at under half the speed of one over
+64. A recorded run (``full=True``) keeps XLA's default runtime, which
 compiles faster; off the CPU a batch runs whole."""
-
-VMAPPED_SETUP_SEEDS = 8
-"""A batch of more distinct seeds than this sets up its lanes' initial states with one compiled,
-vmapped program (its compile is cached on disk); fewer are set up one seed at a time."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,7 +150,12 @@ class PlusMazeExperiment:
     def initial(self, seed):
         """Environment, brain and protocol state for ``seed`` (start orientation, reward
         mapping, noise)."""
-        k_env, k_brain = jax.random.split(jax.random.PRNGKey(seed))
+        if "initial" not in self._compiled:  # one program, not ~100 eager operations
+            self._compiled["initial"] = jax.jit(self._initial)
+        return self._compiled["initial"](jax.random.PRNGKey(seed))
+
+    def _initial(self, key):
+        k_env, k_brain = jax.random.split(key)
         env_state = self.env.reset(k_env)
         mapping = env_state.info["task"].arm_reward
         if not self.protocol.pretraining_rewards:
@@ -221,14 +224,44 @@ class PlusMazeExperiment:
 
             # one flat batch axis over (lesion, seed) pairs: params and carry both batched
             lanes = jax.vmap(chunk, in_axes=(0, 0, None))
-            lane_bytes = carry_bytes(self.initial(0))
-            self._compiled[full] = loop_runner(
-                lanes,
-                carry_argument=1,
-                allowed=not full,
-                max_bytes=(ONE_KERNEL_LANES + 1) * lane_bytes,
-            )
+            if full:
+                # a recorded run (the CLI's) keeps XLA's default runtime; its traced program is
+                # kept on disk, so a later process neither traces nor lowers it (_export)
+                self._compiled[full] = exported_runner(
+                    jax.jit(lanes),
+                    name="plus-maze-recorded",
+                    config=self._fingerprint(),
+                    folder=exported_folder(),
+                    carry_argument=1,
+                )
+            else:
+                lane_bytes = carry_bytes(self.initial(0))
+                self._compiled[full] = loop_runner(
+                    lanes,
+                    carry_argument=1,
+                    max_bytes=(ONE_KERNEL_LANES + 1) * lane_bytes,
+                )
         return self._compiled[full]
+
+    def _fingerprint(self) -> str | None:
+        """What the traced closed loop depends on besides neurorat's sources and its arguments
+        (:func:`neurorat._export.fingerprint`): physics, protocol, brain configuration, maze,
+        rewards and the brain's parameters; None where some part has no stable description (the
+        program is then traced in every process)."""
+        try:
+            env = self.env
+            return fingerprint(
+                self.physics,
+                self.protocol,
+                self.brain.config,
+                self.brain._modules,
+                self.brain._settings,
+                env.maze,
+                (env.rewards, env.control_dt, env.shuffle_rewards, env.initial_charge),
+                getattr(env.rat, "_backend", None),  # the Brax pipeline
+            )
+        except Unstable:
+            return None
 
     def run_pairs(
         self,
@@ -286,16 +319,9 @@ class PlusMazeExperiment:
         return computed.take([labels.index(str(condition)) for condition in conditions])
 
     def _lane_initial(self, seeds) -> HostLanes:
-        """Each lane's initial state (:meth:`initial`), stacked on the host. Many seeds are set
-        up by one compiled, vmapped program (bit for bit the states :meth:`initial` gives one
-        seed at a time, ``tests/agent/test_lane_setup.py``); a few, one at a time, which
-        needs no compile."""
-        if len(set(seeds)) <= VMAPPED_SETUP_SEEDS:
-            return HostLanes.stack([self.initial(seed) for seed in seeds])
-        if "initial" not in self._compiled:
-            self._compiled["initial"] = jax.jit(jax.vmap(self.initial))
-        states = self._compiled["initial"](jnp.asarray(np.asarray(seeds, dtype=np.uint32)))
-        return HostLanes.of(states)
+        """Each lane's initial state (:meth:`initial`, one compiled program), stacked on the
+        host."""
+        return HostLanes.stack([self.initial(seed) for seed in seeds])
 
     def check_lesion(self, lesion):
         """``lesion`` resolved once into a :class:`~neurorat.agent.brain.BrainCondition`:
@@ -535,6 +561,13 @@ def lane_groups(lanes: int) -> int:
 
 
 def _stack(trees):
+    """The pytrees ``trees`` (of one structure) stacked leaf by leaf along a new leading axis,
+    as one compiled program (eagerly: one program per leaf, ~240 for the closed loop's carry)."""
+    return _stacked(*trees)
+
+
+@jax.jit
+def _stacked(*trees):
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
 
 

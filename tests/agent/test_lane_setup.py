@@ -1,6 +1,6 @@
-"""A batch's lanes are set up on the host: once per condition, and many seeds by one vmapped
-program, with the same values as setting up each lane alone; its groups of lanes run side by
-side on threads with the results of one group run alone."""
+"""A batch's lanes are set up on the host, the parameters once per condition, with the same
+values as setting up each lane alone; its groups of lanes run side by side on threads with the
+results of one group run alone."""
 
 import jax
 import numpy as np
@@ -23,13 +23,11 @@ def _assert_trees_equal(got, want):
         np.testing.assert_array_equal(a, b)
 
 
-def test_many_seeds_are_set_up_as_each_seed_alone(experiment):
-    seeds = list(range(plus_maze.VMAPPED_SETUP_SEEDS + 3)) + [2**32 - 1]
-    batched = experiment._lane_initial(seeds).device_tree()  # the vmapped program
+def test_seeds_are_set_up_as_each_seed_alone(experiment):
+    seeds = [0, 1, 2, 2**32 - 1]
+    batched = experiment._lane_initial(seeds).device_tree()
     alone = plus_maze._stack([experiment.initial(seed) for seed in seeds])
     _assert_trees_equal(batched, alone)
-    few = experiment._lane_initial(seeds[:2]).device_tree()  # one seed at a time
-    _assert_trees_equal(few, plus_maze._stack([experiment.initial(s) for s in seeds[:2]]))
 
 
 def test_lane_parameters_are_each_conditions_own(experiment):
@@ -40,9 +38,7 @@ def test_lane_parameters_are_each_conditions_own(experiment):
     want = plus_maze._stack([experiment.brain.params(c, entries=entries) for c in lanes])
     _assert_trees_equal(got, want)
     # and the two conditions' lanes really differ (the silenced amygdala's gain)
-    differ = [
-        not np.array_equal(leaf[0], leaf[1]) for leaf in jax.tree.leaves(got) if leaf.ndim
-    ]
+    differ = [not np.array_equal(leaf[0], leaf[1]) for leaf in jax.tree.leaves(got) if leaf.ndim]
     assert any(differ)
 
 
