@@ -580,7 +580,10 @@ def _host(x) -> np.ndarray:
 class HostLanes:
     """A pytree's leaves stacked on the host, lanes first, with its structure: a batch's
     parameters or states before they go to the device, group by group (kept as flat NumPy
-    leaves, so that no pytree node is rebuilt around NumPy arrays: some check those)."""
+    leaves, so that no pytree node is rebuilt around NumPy arrays: some check those). The
+    arrays are strongly typed on the device: a weakly typed float32 parameter becomes a float32
+    one, which gives the same results bit for bit (the brain computes in float32;
+    ``benchmarks/check_closed_loop_identity.py``)."""
 
     treedef: object
     leaves: tuple
