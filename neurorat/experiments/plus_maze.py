@@ -460,6 +460,16 @@ class PlusMazeExperiment:
         }
 
     # ------------------------------------------------------------------ recordings
+    def time_coordinates(self) -> dict[str, np.ndarray]:
+        """The coordinates of a run over ``time`` (:meth:`to_dataset`'s): ``time`` (the end of
+        each control step, s), ``step`` and ``stage`` (the protocol stage's name)."""
+        step = np.arange(self.protocol.total)
+        return {
+            "time": (step + 1) * self.env.control_dt,
+            "step": step,
+            "stage": np.array(STAGES)[self.protocol.stage_of(step)],
+        }
+
     def to_dataset(self, records, seeds, lesions, batched: bool) -> xr.Dataset:
         """Stacked step records -> Dataset with dims (condition?, seed?, time, ...): each
         variable's dims, ``long_name`` and ``units`` from :attr:`schema`."""
@@ -471,13 +481,8 @@ class PlusMazeExperiment:
                 values = values.reshape(len(lesions), len(seeds), *values.shape[1:])
             var = schema.variable(name)
             data[name] = ((*lead, *var.dims), values, var.attrs)
-        step = np.arange(self.protocol.total)
         dt = self.env.control_dt
-        coords = {
-            "time": ("time", (step + 1) * dt),
-            "step": ("time", step),
-            "stage": ("time", np.array(STAGES)[self.protocol.stage_of(step)]),
-        }
+        coords = {name: ("time", values) for name, values in self.time_coordinates().items()}
         used_dims = {dim for dims, *_ in data.values() for dim in dims}
         for dim in schema.dims:
             if dim.coords is not None and dim.name in used_dims:

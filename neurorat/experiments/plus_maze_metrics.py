@@ -1,11 +1,17 @@
 """Read-outs of a plus-maze recording: selection quality, visit orders, the place map.
 
-All functions take the Dataset of :meth:`PlusMazeExperiment.run` (dims ``time``, ...) and use
-only what every run records (:data:`~neurorat.experiments.plus_maze_records.METRIC_INPUTS`):
-lights, the arm-to-reward mapping, selection flags, modes, true pose, the final place map.
+All functions take one run: the Dataset of :meth:`PlusMazeExperiment.run` (dims ``time``, ...),
+or the same run as a plain mapping ``name -> numpy array`` (what a study's batch holds per
+lane: its step records, with the ``stage`` and ``time`` coordinates, see
+:meth:`~neurorat.experiments.plus_maze.PlusMazeExperiment.time_coordinates`), which gives the
+same numbers without building a Dataset. They use only what every run records
+(:data:`~neurorat.experiments.plus_maze_records.METRIC_INPUTS`): lights, the arm-to-reward
+mapping, selection flags, modes, true pose, the final place map.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 import xarray as xr
@@ -22,22 +28,38 @@ PAPER = {
     "landmark_occluded_steps": {"total": 1841, "with_indecision": 78, "with_dorsal_control": 498},
 }
 
+COORDINATES = ("stage", "time")
+"""The coordinates the metrics read besides :data:`METRIC_INPUTS` (a mapping holds them as
+arrays over ``time``)."""
 
-def visits(ds: xr.Dataset) -> list[tuple[int, int]]:
-    """(step, arm) of every light turned off by a touch, in time order."""
-    lit = ds.lit.values.astype(bool)
-    touching = ds.touching.values.astype(bool)
+
+def _values(run, name: str) -> np.ndarray:
+    """The numpy array of variable or coordinate ``name`` of a run (Dataset or mapping)."""
+    return np.asarray(run[name])
+
+
+def _touches(run) -> tuple[np.ndarray, np.ndarray]:
+    """Steps and arms of every light turned off by a touch, in time order (then arm order)."""
+    lit = _values(run, "lit").astype(bool)
+    touching = _values(run, "touching").astype(bool)
     previous = np.vstack([np.ones((1, lit.shape[1]), bool), lit[:-1]])
-    off = previous & touching
-    steps, arms = np.nonzero(off)
+    return np.nonzero(previous & touching)
+
+
+def visits(ds) -> list[tuple[int, int]]:
+    """(step, arm) of every light turned off by a touch, in time order."""
+    steps, arms = _touches(ds)
     return [(int(s), int(a)) for s, a in zip(steps, arms, strict=True)]
 
 
-def trials(ds: xr.Dataset, stage: str) -> list[list[int]]:
+def trials(ds, stage: str) -> list[list[int]]:
     """Arms in the order first reached in each trial of ``stage`` (a trial starts when its lights
     are lit on the rat's return to the centre; pre-training's first starts at step 0)."""
-    lit = ds.lit.values.astype(bool)
-    stage_of = ds.stage.values
+    return _trials(ds, stage, _values(ds, "stage"), _touches(ds))
+
+
+def _trials(run, stage: str, stage_of: np.ndarray, touches) -> list[list[int]]:
+    lit = _values(run, "lit").astype(bool)
     in_stage = np.nonzero(stage_of == stage)[0]
     if len(in_stage) == 0:
         return []
@@ -45,19 +67,20 @@ def trials(ds: xr.Dataset, stage: str) -> list[list[int]]:
     n_lit = lit.sum(axis=1)
     before = np.concatenate([[0 if stage != PRETRAINING else -1], n_lit[:-1]])
     arms = lit.shape[1]
-    starts = [k for k in range(first, last + 1) if n_lit[k] == arms and before[k] < arms]
+    # a trial starts where every light is lit and was not on the step before
+    span = slice(first, last + 1)
+    onsets = (n_lit[span] == arms) & (before[span] < arms)
+    starts = (first + np.nonzero(onsets)[0]).tolist()
     if stage == PRETRAINING and (not starts or starts[0] != first):
-        starts = [first, *starts]
-    bounds = [*starts, last + 1]
-    touched = visits(ds)
-    out = []
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        order = []
-        for step, arm in touched:
-            if a <= step < b and arm not in order:
-                order.append(arm)
-        out.append(order)
-    return out
+        starts = [int(first), *starts]
+    bounds = [*starts, int(last) + 1]
+    steps, touched = touches  # in time order: each trial's touches are one slice
+    edges = np.searchsorted(steps, bounds, side="left")
+    first_reached = [  # each arm once, in the order first touched
+        list(dict.fromkeys(touched[a:b].tolist()))
+        for a, b in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    return first_reached
 
 
 STALL_SECONDS = 60.0
@@ -67,25 +90,37 @@ period on the development seeds (0-99) is at most ~62 s in the rats that complet
 most stalled rats stay stalled for the rest of the run (minutes)."""
 
 
-def idle_periods(ds: xr.Dataset) -> list[tuple[int, int]]:
+def idle_periods(ds) -> list[tuple[int, int]]:
     """``(first step, length in steps)`` of every period between task events (a visit, a return
     to the centre; the run's start and end bound the first and last) during which a light was
     lit on most of its steps, in time order."""
-    lit = ds.lit.values.astype(bool).any(axis=1)
-    events = sorted({s for s, _ in visits(ds)} | set(np.nonzero(ds.centre_entered.values)[0]))
-    bounds = [0, *[int(s) for s in events], len(lit)]
-    return [
-        (a, b - a)
-        for a, b in zip(bounds[:-1], bounds[1:], strict=True)
-        if b > a and lit[a:b].mean() > 0.5
-    ]
+    return _idle_periods(ds, _touches(ds)[0])
 
 
-def stall(ds: xr.Dataset, seconds: float = STALL_SECONDS) -> dict:
+def _idle_periods(run, visit_steps: np.ndarray) -> list[tuple[int, int]]:
+    lit = _values(run, "lit").astype(bool).any(axis=1)
+    entered = np.nonzero(_values(run, "centre_entered"))[0]
+    events = np.union1d(visit_steps, entered).astype(int)  # sorted, each step once
+    bounds = np.concatenate([[0], events, [len(lit)]])
+    lit_steps = np.concatenate([[0], np.cumsum(lit)])
+    starts, ends = bounds[:-1], bounds[1:]
+    lengths = ends - starts
+    idle = lengths > 0
+    starts, ends, lengths = starts[idle], ends[idle], lengths[idle]
+    # the fraction of lit steps, as lit[a:b].mean(): their count over the period's length
+    lit_fraction = (lit_steps[ends] - lit_steps[starts]) / lengths
+    keep = lit_fraction > 0.5
+    return list(zip(starts[keep].tolist(), lengths[keep].tolist(), strict=True))
+
+
+def stall(ds, seconds: float = STALL_SECONDS) -> dict:
     """The stall measure of a run: its longest idle period (:func:`idle_periods`) in seconds
     and where it starts, and whether it lasts ``seconds`` or more (``stalled``)."""
-    dt = float(ds.time.values[1] - ds.time.values[0]) if ds.sizes["time"] > 1 else 1.0
-    periods = idle_periods(ds)
+    return _stall(_values(ds, "time"), idle_periods(ds), seconds)
+
+
+def _stall(time: np.ndarray, periods, seconds: float) -> dict:
+    dt = float(time[1] - time[0]) if len(time) > 1 else 1.0
     start, length = max(periods, key=lambda p: p[1]) if periods else (0, 0)
     return {
         "stalled": bool(length * dt >= seconds),
@@ -95,9 +130,12 @@ def stall(ds: xr.Dataset, seconds: float = STALL_SECONDS) -> dict:
     }
 
 
-def reward_order(ds: xr.Dataset, arms: list[int]) -> list[int]:
+def reward_order(ds, arms: list[int]) -> list[int]:
     """Reward magnitudes (the true mapping) of ``arms``."""
-    mapping = ds.arm_reward.values[-1]
+    return _rewards(_values(ds, "arm_reward")[-1], arms)
+
+
+def _rewards(mapping: np.ndarray, arms) -> list[int]:
     return [int(round(mapping[a])) for a in arms]
 
 
@@ -108,41 +146,55 @@ def is_descending(order: list[int]) -> bool:
     )
 
 
-def stage_fraction(flag: xr.DataArray, ds: xr.Dataset) -> dict[str, float]:
-    """Fraction of steps with ``flag`` per stage and overall."""
-    values = flag.values.astype(bool)
-    out = {s: float(values[ds.stage.values == s].mean()) for s in STAGES}
+def stage_fraction(flag, ds) -> dict[str, float]:
+    """Fraction of steps with ``flag`` (a DataArray or array over ``time``) per stage and
+    overall."""
+    stage_of = _values(ds, "stage")
+    return _stage_fractions(np.asarray(flag), {s: stage_of == s for s in STAGES})
+
+
+def _stage_fractions(flag: np.ndarray, in_stage: dict) -> dict[str, float]:
+    values = flag.astype(bool)
+    out = {s: float(values[steps].mean()) for s, steps in in_stage.items()}
     out["overall"] = float(values.mean())
     return out
 
 
-def place_map(ds: xr.Dataset) -> xr.Dataset:
+def place_map(ds) -> xr.Dataset:
     """Recruited place cells: where the rat truly was when each was recruited (analysis only),
     whether it is associated with a value, and its path-integration estimate."""
-    at = ds.place_recruited_at.values.astype(int)
+    at = _values(ds, "place_recruited_at").astype(int)
     used = at >= 0
-    x = np.where(used, ds.x.values[np.clip(at, 0, None)], np.nan)
-    y = np.where(used, ds.y.values[np.clip(at, 0, None)], np.nan)
+    x = np.where(used, _values(ds, "x")[np.clip(at, 0, None)], np.nan)
+    y = np.where(used, _values(ds, "y")[np.clip(at, 0, None)], np.nan)
     cells = np.nonzero(used)[0]
     return xr.Dataset(
         {
             "x": ("cell", x[cells]),
             "y": ("cell", y[cells]),
-            "value": ("cell", ds.place_value.values[cells]),
+            "value": ("cell", _values(ds, "place_value")[cells]),
             "recruited_at": ("cell", at[cells]),
         },
         coords={"cell": cells},
     )
 
 
-def check_inputs(ds: xr.Dataset) -> None:
+def check_inputs(ds) -> None:
     """Raise a ``KeyError`` naming the first input of the metrics (:data:`METRIC_INPUTS`, and
-    the ``stage`` coordinate) that ``ds`` lacks, and the nearest variable it has."""
-    if not isinstance(ds, xr.Dataset):
-        raise TypeError(f"the metrics read a plus-maze Dataset, got {type(ds).__name__}")
-    for name in (*METRIC_INPUTS, "stage"):
-        if name not in ds.variables:
-            guess = nearest(name, map(str, ds.variables))
+    the coordinates :data:`COORDINATES`) that ``ds`` (a Dataset, or a mapping of arrays) lacks,
+    and the nearest name it has."""
+    if isinstance(ds, xr.Dataset):
+        names = set(map(str, ds.variables))
+    elif isinstance(ds, Mapping):
+        names = set(map(str, ds))
+    else:
+        raise TypeError(
+            "the metrics read a plus-maze Dataset (or a mapping of its arrays), got "
+            f"{type(ds).__name__}"
+        )
+    for name in (*METRIC_INPUTS, *COORDINATES):
+        if name not in names:
+            guess = nearest(name, sorted(names))
             hint = f"; did you mean {guess!r}?" if guess else ""
             raise KeyError(
                 f"the plus-maze metrics read {name!r}, which the recording lacks{hint} (every "
@@ -150,39 +202,45 @@ def check_inputs(ds: xr.Dataset) -> None:
             )
 
 
-def plus_maze_metrics(ds: xr.Dataset) -> dict:
-    """The replication's metrics (the keys promised by ``metrics.json``); the inputs are
-    checked first (:func:`check_inputs`)."""
+def plus_maze_metrics(ds) -> dict:
+    """The replication's metrics (the keys promised by ``metrics.json``) of one run: a Dataset,
+    or a mapping ``name -> array`` of :data:`METRIC_INPUTS` and :data:`COORDINATES` (the same
+    numbers); the inputs are checked first (:func:`check_inputs`)."""
     check_inputs(ds)
-    mode = ds["mode"].values.astype(int)
-    clean = ds.clean_selection.values.astype(bool)
-    occluded = ds.landmark_occluded.values.astype(bool)
-    pre = trials(ds, PRETRAINING)
-    rec = trials(ds, RECALL)
-    rec_orders = [reward_order(ds, t) for t in rec]
+    run = {name: _values(ds, name) for name in (*METRIC_INPUTS, *COORDINATES)}
+    stage_of = run["stage"]
+    in_stage = {s: stage_of == s for s in STAGES}
+    mode = run["mode"].astype(int)
+    clean = run["clean_selection"].astype(bool)
+    occluded = run["landmark_occluded"].astype(bool)
+    touches = _touches(run)
+    pre = _trials(run, PRETRAINING, stage_of, touches)
+    rec = _trials(run, RECALL, stage_of, touches)
+    mapping = run["arm_reward"][-1]
+    rec_orders = [_rewards(mapping, t) for t in rec]
     complete = [o for o in rec_orders if len(o) == len(ARM_NAMES)]
-    pm = place_map(ds)
+    recruited = run["place_recruited_at"].astype(int) >= 0  # the cells of place_map
     return {
-        "clean_selection": stage_fraction(ds.clean_selection, ds),
-        "closely_fought": stage_fraction(ds.closely_fought, ds),
+        "clean_selection": _stage_fractions(clean, in_stage),
+        "closely_fought": _stage_fractions(run["closely_fought"], in_stage),
         "landmark_occluded_steps": {
             "total": int(occluded.sum()),
             "with_indecision": int((occluded & ~clean).sum()),
             "with_dorsal_control": int((occluded & (mode == MotorMode.FIXED_ACTION)).sum()),
         },
-        "pretraining_order": reward_order(ds, pre[0]) if pre else [],
+        "pretraining_order": _rewards(mapping, pre[0]) if pre else [],
         "recall_order": rec_orders[0] if rec_orders else [],
         "recall_trials": rec_orders,
         "recall_descending_fraction": (
             float(np.mean([is_descending(o) for o in complete])) if complete else float("nan")
         ),
-        "pretraining_trials": [reward_order(ds, t) for t in pre],
-        "training_rewards": int((ds.reward.values[ds.stage.values == TRAINING] > 0).sum()),
-        "place_cells": int(pm.sizes["cell"]),
-        "value_places": int((pm.value > 0).sum()),
-        "drift_corrections": int(ds.corrected.values.sum()),
-        "stall": stall(ds),
-        "arm_reward": [int(round(v)) for v in ds.arm_reward.values[-1]],
+        "pretraining_trials": [_rewards(mapping, t) for t in pre],
+        "training_rewards": int((run["reward"][in_stage[TRAINING]] > 0).sum()),
+        "place_cells": int(recruited.sum()),
+        "value_places": int((run["place_value"][recruited] > 0).sum()),
+        "drift_corrections": int(run["corrected"].sum()),
+        "stall": _stall(run["time"], _idle_periods(run, touches[0]), STALL_SECONDS),
+        "arm_reward": [int(round(v)) for v in mapping],
     }
 
 

@@ -63,19 +63,25 @@ def firing_rate_metrics(pools) -> Schema:
     )
 
 
-def mean_firing_rates(ds: xr.Dataset, pools, *, stage: str | None = None) -> dict[str, float]:
+def mean_firing_rates(
+    ds, pools, *, stage: str | None = None, dt: float | None = None
+) -> dict[str, float]:
     """Each pool's mean firing rate in one run: ``firing_rate_<pool>`` in spikes/s per neuron.
 
     Parameters
     ----------
-    ds : xarray.Dataset
+    ds : xarray.Dataset or mapping
         One plus-maze run (a batch's or a full recording, dims ``time``, ...) holding
-        ``<pool>_spike_count`` for every pool, the ``stage`` coordinate and attr ``dt``.
+        ``<pool>_spike_count`` for every pool, the ``stage`` coordinate and attr ``dt``; or the
+        same run as a mapping ``name -> array`` (a study's lane: its step records and
+        ``stage``), with ``dt`` given.
     pools : mapping
         Pool name -> number of neurons (channels x neurons per channel).
     stage : str, optional
         Only the control steps of this stage of the protocol (``pretraining``, ``training``,
         ``recall``); default the whole run.
+    dt : float, optional
+        The control step in seconds; default the Dataset's attr ``dt`` (a mapping has none).
 
     Returns
     -------
@@ -92,13 +98,16 @@ def mean_firing_rates(ds: xr.Dataset, pools, *, stage: str | None = None) -> dic
         raise KeyError(
             f"the run lacks {missing[0]!r}: is it a spiking rat's run (brain.neurons='lif')?"
         )
-    steps = np.ones(ds.sizes["time"], bool)
-    if stage is not None:
-        steps = np.asarray(ds["stage"].values) == stage
-    seconds = float(steps.sum()) * float(ds.attrs["dt"])
+    if dt is None:
+        if not isinstance(ds, xr.Dataset):
+            raise ValueError("a run given as a mapping of arrays needs dt (the control step, s)")
+        dt = ds.attrs["dt"]
+    stage_of = np.asarray(ds["stage"])
+    steps = np.ones(len(stage_of), bool) if stage is None else stage_of == stage
+    seconds = float(steps.sum()) * float(dt)
     out = {}
     for name, neurons in pools.items():
-        spikes = float(np.asarray(ds[f"{name}{SPIKE_COUNT_SUFFIX}"].values, float)[steps].sum())
+        spikes = float(np.asarray(ds[f"{name}{SPIKE_COUNT_SUFFIX}"], float)[steps].sum())
         out[f"{FIRING_RATE_PREFIX}{name}"] = spikes / (int(neurons) * seconds)
     return out
 

@@ -356,7 +356,8 @@ class PlusMazeStudy(StudyProtocol):
         self._entries = self.experiment.brain.lesion_entries(conditions)
 
     def run_batch(self, pairs, *, record: bool, progress: bool = False) -> list[dict]:
-        """One vmapped closed-loop batch; metrics from each run's own Dataset."""
+        """One vmapped closed-loop batch; metrics from each lane's arrays (the same numbers as
+        from its Dataset), which is built only for a recording (``record``)."""
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
 
         from .firing_rates import mean_firing_rates
@@ -364,14 +365,18 @@ class PlusMazeStudy(StudyProtocol):
         exp = self.experiment  # conditions keep their parameter settings: the brain applies them
         pairs = [(self.condition(Lesion.parse(lesion)), seed) for lesion, seed in pairs]
         records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
+        over_time = exp.time_coordinates()  # one run's time, step and stage: every lane's
         results = []
         for i, (lesion, seed) in enumerate(pairs):
             one = {k: v[i] for k, v in records.items()}
-            ds = exp.to_dataset(one, seeds=[seed], lesions=[lesion], batched=False)
-            metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(ds))
+            run = {**one, **over_time}
+            metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(run))
             if self.pools:
-                metrics |= mean_firing_rates(ds, self.pools)
-            recording = _strip(ds) if record else None
+                metrics |= mean_firing_rates(run, self.pools, dt=exp.env.control_dt)
+            recording = None
+            if record:
+                ds = exp.to_dataset(one, seeds=[seed], lesions=[lesion], batched=False)
+                recording = _strip(ds)
             results.append({"metrics": metrics, "extra": extra, "recording": recording})
         return results
 
