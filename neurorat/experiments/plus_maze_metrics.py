@@ -184,9 +184,11 @@ def check_inputs(ds) -> None:
     the coordinates :data:`COORDINATES`) that ``ds`` (a Dataset, or a mapping of arrays) lacks,
     and the nearest name it has."""
     if isinstance(ds, xr.Dataset):
-        names = set(map(str, ds.variables))
+        names = [str(name) for name in ds.variables]
+        if "time" in ds.dims:  # without a coordinate, xarray reads the dim as its index
+            names.append("time")
     elif isinstance(ds, Mapping):
-        names = set(map(str, ds))
+        names = [str(name) for name in ds]
     else:
         raise TypeError(
             "the metrics read a plus-maze Dataset (or a mapping of its arrays), got "
@@ -194,7 +196,7 @@ def check_inputs(ds) -> None:
         )
     for name in (*METRIC_INPUTS, *COORDINATES):
         if name not in names:
-            guess = nearest(name, sorted(names))
+            guess = nearest(name, names)
             hint = f"; did you mean {guess!r}?" if guess else ""
             raise KeyError(
                 f"the plus-maze metrics read {name!r}, which the recording lacks{hint} (every "

@@ -146,6 +146,12 @@ def test_the_metrics_of_a_mapping_equal_those_of_its_dataset(seed):
                 mean_firing_rates(ds, pools, stage=RECALL))  # fmt: skip
 
 
+def test_a_dataset_without_a_time_coordinate_counts_in_steps():
+    ds = synthetic_run(1).drop_vars("time")  # xarray reads the dim as 0, 1, 2, ...
+    longest = max(length for _, length in reference_idle_periods(ds))
+    assert plus_maze_metrics(ds)["stall"]["longest_idle_s"] == longest
+
+
 def test_a_mapping_without_an_input_is_refused_with_the_nearest_name():
     run = arrays(synthetic_run(0))
     assert set(METRIC_INPUTS) | set(COORDINATES) <= set(run)
