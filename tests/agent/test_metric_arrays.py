@@ -184,6 +184,8 @@ def test_a_study_batch_keeps_the_metrics_of_each_runs_dataset():
     for i, (lesion, seed) in enumerate(conditions):
         one = {k: v[i] for k, v in records.items()}
         ds = exp.to_dataset(one, seeds=[seed], lesions=[lesion], batched=False)
+        for name, values in exp.time_coordinates().items():  # what each lane's arrays share
+            assert ds[name].dims == ("time",) and np.array_equal(ds[name].values, values)
         metrics, extra = flatten_plus_maze_metrics(metrics_of(ds))
         assert same(results[i]["metrics"], metrics), pairs[i]
         for name, (dims, value) in extra.items():
