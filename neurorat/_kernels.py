@@ -39,12 +39,13 @@ with ``benchmarks/bench_basal_ganglia.py``)."""
 _ATTRIBUTES = {"inlineable": "false", "xla_cpu_small_call": "true"}
 
 
-def one_kernel(fn: Callable) -> Callable:
+def one_kernel(fn: Callable, static_argnames: tuple[str, ...] = ()) -> Callable:
     """``fn`` (a pure function of arrays) jitted so that XLA compiles it into one CPU kernel.
 
-    The result is a jitted function with the same signature and results as ``jax.jit(fn)``.
-    Off the CPU, or where this JAX cannot tag calls, it is ``jax.jit(fn)``."""
-    inner = jax.jit(fn)
+    The result is a jitted function with the same signature and results as
+    ``jax.jit(fn, static_argnames=static_argnames)`` (static arguments are passed by keyword).
+    Off the CPU, or where this JAX cannot tag calls, it is that jitted function."""
+    inner = jax.jit(fn, static_argnames=static_argnames)
     try:
         from jax.experimental.xla_metadata import set_xla_metadata
     except ImportError:  # pragma: no cover - older or newer JAX without the tagging API
@@ -52,10 +53,10 @@ def one_kernel(fn: Callable) -> Callable:
     if jax.default_backend() != "cpu":
         return inner
 
-    def tagged(*args):
-        return set_xla_metadata(inner(*args), **_ATTRIBUTES)
+    def tagged(*args, **static):
+        return set_xla_metadata(inner(*args, **static), **_ATTRIBUTES)
 
-    return jax.jit(tagged)
+    return jax.jit(tagged, static_argnames=static_argnames)
 
 
 def carry_bytes(tree) -> int:
@@ -64,28 +65,35 @@ def carry_bytes(tree) -> int:
 
 
 def loop_runner(
-    fn: Callable, carry_argument: int, *, allowed: bool = True, max_bytes: int = SMALL_LOOP_BYTES
+    fn: Callable,
+    carry_argument: int,
+    *,
+    allowed: bool = True,
+    max_bytes: int = SMALL_LOOP_BYTES,
+    static_argnames: tuple[str, ...] = (),
 ) -> Callable:
     """``jax.jit(fn)``, run as :func:`one_kernel` when ``allowed`` and argument
     ``carry_argument`` (the loop's carried state) holds fewer than ``max_bytes`` bytes
-    (default :data:`SMALL_LOOP_BYTES`). The jitted forms are attributes ``default`` and
+    (default :data:`SMALL_LOOP_BYTES`). ``static_argnames`` are passed by keyword and compile
+    a program per value, as ``jax.jit``'s do. The jitted forms are attributes ``default`` and
     ``small``; ``_cache_size()`` counts the programs both have compiled, as a jitted
     function's does.
 
     A program the one-kernel emitter cannot compile (it has no ``scatter``, the lowering of
     ``x.at[i].set(v)``, for example) runs with the default runtime from then on."""
-    default, small = jax.jit(fn), one_kernel(fn)
+    default = jax.jit(fn, static_argnames=static_argnames)
+    small = one_kernel(fn, static_argnames)
     state = {"allowed": allowed}
 
-    def run(*args):
+    def run(*args, **static):
         if state["allowed"] and carry_bytes(args[carry_argument]) < max_bytes:
             try:
-                return small(*args)
+                return small(*args, **static)
             except jax.errors.JaxRuntimeError as error:
                 if "UNIMPLEMENTED" not in str(error):
                     raise
                 state["allowed"] = False
-        return default(*args)
+        return default(*args, **static)
 
     run.default, run.small = default, small
     run._cache_size = lambda: default._cache_size() + small._cache_size()  # as a jitted function's

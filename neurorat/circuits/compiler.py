@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 
@@ -82,6 +83,8 @@ class CompiledCircuit:
     its (lesioned) output, ``"<name>_spikes"`` for spiking populations, and
     ``"weights:<projection>"`` to the learnt weights of each plastic projection after the step.
     ``targets`` are the lesion targets in table order; ``index`` maps each to its row.
+    ``step(params, state, inputs, gains)`` takes this step's lesion gains (one per target, from
+    :func:`lesion_gains`) from a caller that has computed them ahead.
     """
 
     description: CircuitDescription
@@ -146,28 +149,61 @@ class CompiledCircuit:
         scan stacks them, which spares a transpose of the whole recording);
         cached here, so repeated simulations reuse it. A small run (a few circuits without
         plastic projections) is compiled into one CPU kernel (:mod:`neurorat._kernels`), which
-        removes the per-step cost of XLA's CPU runtime; the results are the same."""
+        removes the per-step cost of XLA's CPU runtime; the results are the same. The lesion
+        gains are computed where they can change (:func:`gains_at`): every step for a gain
+        table with time windows, once per chunk for one without (the gains and the weights they
+        scale are then constants of the loop), never for an intact circuit; the results are
+        the same bit for bit (``tests/circuits/test_runner_gains.py``). Each way is one
+        program, compiled when first used."""
         key = (tuple(record), batched_inputs, batched_seeds, batched_conditions)
         if key not in self._runners:
-            step = self.step
+            step, dt = self.step, self.dt
 
-            def run_chunk(p, state, x):
+            def run_chunk(p, state, x, gains_at):
+                # a gain table without time windows gives the same gains at every step:
+                # computed once here, they and the weights they scale leave the loop; an
+                # intact circuit's gains are the constant 1, which XLA multiplies away
+                # (x * 1.0 is x exactly)
+                if gains_at == "step":
+                    gains = None
+                elif gains_at == "chunk":
+                    gains = lesion_gains(p.lesion_table, (state.step + 1).astype(jnp.float32) * dt)
+                else:
+                    gains = jnp.ones(p.lesion_table.shape[-3], jnp.float32)
+
                 def body(s, xt):
                     xt = {k: v for k, v in xt.items() if k != "_step"}
-                    s, out = step(p, s, xt)
+                    s, out = step(p, s, xt, gains)
                     return s, {k: out[k] for k in record}
 
                 return jax.lax.scan(body, state, x)
 
-            fn, out = run_chunk, (0, 1)  # state: batch first; records: after time
-            if batched_inputs:
-                fn = jax.vmap(fn, in_axes=(None, 0, 0), out_axes=out)
-            if batched_seeds:
-                fn = jax.vmap(fn, in_axes=(None, 0, None), out_axes=out)
-            if batched_conditions:
-                fn = jax.vmap(fn, in_axes=(0, 0, None), out_axes=out)
+            def batched(gains_at):
+                fn = functools.partial(run_chunk, gains_at=gains_at)
+                out = (0, 1)  # state: batch first; records: after time
+                if batched_inputs:
+                    fn = jax.vmap(fn, in_axes=(None, 0, 0), out_axes=out)
+                if batched_seeds:
+                    fn = jax.vmap(fn, in_axes=(None, 0, None), out_axes=out)
+                if batched_conditions:
+                    fn = jax.vmap(fn, in_axes=(0, 0, None), out_axes=out)
+                return fn
+
+            programs = {where: batched(where) for where in GAINS_AT}
             exact = not self.description.plastic  # a rule's update may differ in the last bit
-            self._runners[key] = loop_runner(fn, carry_argument=1, allowed=exact)
+            jitted = loop_runner(
+                lambda p, s, x, gains_at: programs[gains_at](p, s, x),
+                carry_argument=1,
+                allowed=exact,
+                static_argnames=("gains_at",),
+            )
+
+            def run(p, state, x):
+                return jitted(p, state, x, gains_at=gains_at(p.lesion_table))
+
+            run.default, run.small = jitted.default, jitted.small
+            run._cache_size = jitted._cache_size
+            self._runners[key] = run
         return self._runners[key]
 
 
@@ -213,6 +249,24 @@ def lesion_gains(table: jax.Array, t: jax.Array) -> jax.Array:
     return jnp.prod(jnp.where(active, gain, 1.0), axis=-1)
 
 
+GAINS_AT = ("step", "chunk", "intact")
+"""Where a runner computes the lesion gains (:func:`gains_at`)."""
+
+
+def gains_at(table) -> str:
+    """Where the lesion gains of a (concrete) ``(..., n_targets, K, 3)`` gain table need to be
+    computed: ``"step"`` (some entry has a time window, or the table is traced), ``"chunk"``
+    (no time windows: every entry holds from -inf to inf, so the gains are the same at every
+    step) or ``"intact"`` (no windows and every gain 1: an intact circuit)."""
+    try:
+        table = np.asarray(table)
+    except jax.errors.TracerArrayConversionError:
+        return "step"
+    if not np.all(np.isneginf(table[..., 1]) & np.isposinf(table[..., 2])):
+        return "step"
+    return "intact" if np.all(table[..., 0] == 1.0) else "chunk"
+
+
 def _make_step(d: CircuitDescription, dt: float, index: Mapping[str, int]):
     inputs = d.input_specs
     populations = d.population_specs
@@ -221,9 +275,11 @@ def _make_step(d: CircuitDescription, dt: float, index: Mapping[str, int]):
     sizes = {s.name: s.n for s in populations}
     noisy = tuple(_has_noise(s.population) for s in populations)
 
-    def step(params: CircuitParams, state: CircuitState, external: Mapping[str, jax.Array]):
-        t = (state.step + 1).astype(jnp.float32) * dt
-        gains = lesion_gains(params.lesion_table, t)
+    def step(params: CircuitParams, state: CircuitState, external: Mapping[str, jax.Array],
+             gains: jax.Array | None = None):  # fmt: skip
+        if gains is None:  # given: the gains of this step, computed ahead by the caller
+            t = (state.step + 1).astype(jnp.float32) * dt
+            gains = lesion_gains(params.lesion_table, t)
         pops = params.populations
         values = {}
         for spec in inputs:
