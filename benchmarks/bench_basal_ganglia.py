@@ -12,6 +12,9 @@ batch size it times, in the same process:
   level each, as ``simulate(conditions=...)`` runs them);
 - **NumPy** (the baseline): the same equations with the exact update in a loop over time,
   vectorised over the batch, recording the same populations;
+- **lesioned** and **timed** (one circuit): the runner with a lesion without a time window
+  (``stn=0.5``: its gains computed once per chunk) and with one (``stn=0.5@1:2``: every step),
+  against the intact NumPy loop (the same equations);
 - **bare scan** (a reference, not a target): the equations written out by hand in one
   ``lax.scan`` of a stacked ``(5, batch, channel)`` state.
 
@@ -95,14 +98,19 @@ def bare_scan(jax, jnp, salience, record):
     return jax.jit(run)
 
 
-def neurorat_runner(jax, jnp, circuit, salience, record, batch):
+LESIONS = {"stn=0.5": "lesioned", "stn=0.5@1:2": "timed"}
+"""Lesions timed on one circuit besides the intact run: one without a time window (its gains
+computed once per chunk) and one with (its gains computed every step)."""
+
+
+def neurorat_runner(jax, jnp, circuit, salience, record, batch, lesion=None):
     """The chunk runner ``simulate`` uses and its arguments: one circuit (``batch == 1``) or a
-    batch of conditions, one dopamine level each."""
+    batch of conditions, one dopamine level each; ``lesion`` for one circuit."""
     from neurorat.circuits import compile_circuit
 
     compiled = compile_circuit(circuit, DT)
     xs = {"salience": jnp.asarray(salience)}
-    base, state = compiled.params(), compiled.initial_state()
+    base, state = compiled.params(lesion), compiled.initial_state()
     if batch == 1:
         return compiled.runner(tuple(record), False, False, False), (base, state, xs)
     stack = lambda tree: jax.tree.map(lambda a: jnp.repeat(jnp.asarray(a)[None], batch, 0), tree)  # noqa: E731
@@ -167,7 +175,13 @@ def main():
             jlam = jnp.asarray(lam, jnp.float32)
             jax.block_until_ready(bare(jlam))
             t_bare = best_of(lambda: jax.block_until_ready(bare(jlam)), args.repeats)  # noqa: B023
-            rows = [("neurorat", compile_s, t_jax), ("bare scan", float("nan"), t_bare)]
+            rows = [("neurorat", compile_s, t_jax)]
+            for lesion, label in LESIONS.items() if batch == 1 else ():
+                lfn, largs = neurorat_runner(jax, jnp, circuit, salience, record, 1, lesion)
+                jax.block_until_ready(lfn(*largs))
+                t_lesion = best_of(lambda: jax.block_until_ready(lfn(*largs)), args.repeats)  # noqa: B023
+                rows.append((f"  {label}", float("nan"), t_lesion))
+            rows.append(("bare scan", float("nan"), t_bare))
             t_np = None
             if not args.no_numpy:
                 repeats = args.repeats if batch == 1 else max(1, args.repeats // 2)
