@@ -26,6 +26,7 @@ jaxlib 0.9.2); where they are unavailable, or off the CPU, the function is used 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import jax
@@ -60,8 +61,16 @@ def one_kernel(fn: Callable, static_argnames: tuple[str, ...] = ()) -> Callable:
 
 
 def carry_bytes(tree) -> int:
-    """Total bytes of the arrays in ``tree`` (the state a loop carries)."""
-    return sum(int(getattr(leaf, "nbytes", 0)) for leaf in jax.tree.leaves(tree))
+    """Total bytes of the arrays in ``tree`` (the state a loop carries; other leaves count 0).
+
+    From each array's shape and dtype: reading a JAX array's ``nbytes`` costs a few
+    microseconds, which a small circuit's runner would pay on every call."""
+    total = 0
+    for leaf in jax.tree.leaves(tree):
+        dtype = getattr(leaf, "dtype", None)
+        if dtype is not None:
+            total += math.prod(leaf.shape) * dtype.itemsize
+    return total
 
 
 def loop_runner(

@@ -262,9 +262,13 @@ def gains_at(table) -> str:
         table = np.asarray(table)
     except jax.errors.TracerArrayConversionError:
         return "step"
-    if not np.all(np.isneginf(table[..., 1]) & np.isposinf(table[..., 2])):
+    if not (table[..., 1:] == _ALWAYS).all():  # one comparison: this runs before every chunk
         return "step"
-    return "intact" if np.all(table[..., 0] == 1.0) else "chunk"
+    return "intact" if (table[..., 0] == 1.0).all() else "chunk"
+
+
+_ALWAYS = np.array([-np.inf, np.inf], np.float32)
+"""The window ``(start, stop)`` of a gain that holds at every time."""
 
 
 def _make_step(d: CircuitDescription, dt: float, index: Mapping[str, int]):

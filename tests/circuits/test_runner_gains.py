@@ -80,3 +80,11 @@ def test_gains_at_reads_the_table():
     assert gains_at(table) == "step"
     assert gains_at(np.stack([table, table])) == "step"  # a batch of conditions: any timed
     assert jax.jit(lambda t: jnp.float32(gains_at(t) == "step"))(table) == 1.0  # traced: step
+
+
+def test_carry_bytes_counts_every_array_from_its_shape_and_dtype():
+    from neurorat._kernels import carry_bytes
+
+    tree = {"a": jnp.ones((2, 3), jnp.float32), "b": (np.zeros(5, np.int8), 3), "c": None}
+    assert carry_bytes(tree) == 2 * 3 * 4 + 5  # the Python int and None count nothing
+    assert carry_bytes(compile_circuit(basal_ganglia(6), DT).initial_state()) == 5 * 6 * 4 + 4 + 8
