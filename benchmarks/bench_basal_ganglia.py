@@ -18,7 +18,9 @@ batch size it times, in the same process:
 - **bare scan** (a reference, not a target): the equations written out by hand in one
   ``lax.scan`` of a stacked ``(5, batch, channel)`` state.
 
-It prints compile time, the best run time, steps/s and the speed-up over NumPy, the target
+It prints compile time, the best run time (the jitted runs: the best of 5 interleaved rounds of
+``--repeats`` calls each, so that a burst of load on a shared machine meets every run alike;
+NumPy: the best of ``--repeats`` calls), steps/s and the speed-up over NumPy, the target
 (issue 13: 300x for one circuit, 10x for a batch of 1024) and ``simulate()`` end to end. The
 machine load (``os.getloadavg``) is printed before and after: the machine may be shared, so
 read the ratios, which are measured back to back.
@@ -129,6 +131,19 @@ def best_of(fn, repeats):
     return min(times)
 
 
+def best_of_each(jax, runs, repeats, rounds=5):
+    """The best time of each jitted run (name -> function), measured in ``rounds`` interleaved
+    rounds of ``repeats`` calls each, so that a burst of load on a shared machine meets every
+    run alike."""
+    for run in runs.values():
+        jax.block_until_ready(run())  # compiled outside the timing
+    times = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, run in runs.items():
+            times[name].append(best_of(lambda run=run: jax.block_until_ready(run()), repeats))
+    return {name: min(t) for name, t in times.items()}
+
+
 def levels(batch):
     return np.array([0.2]) if batch == 1 else np.linspace(0.0, 1.0, batch, dtype=np.float32)
 
@@ -137,7 +152,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--batch", default="1,1024", help="comma-separated batch sizes")
     parser.add_argument("--record", default="gpi,all", help="gpi, all, or both (gpi,all)")
-    parser.add_argument("--repeats", type=int, default=5, help="best of this many runs")
+    parser.add_argument("--repeats", type=int, default=5, help="calls per timing round")
     parser.add_argument("--device", default="cpu", help="JAX platform: cpu, gpu, ...")
     parser.add_argument("--no-numpy", action="store_true", help="skip the NumPy baseline")
     args = parser.parse_args()
@@ -170,18 +185,16 @@ def main():
             start = time.perf_counter()
             jax.block_until_ready(fn(*fargs))
             compile_s = time.perf_counter() - start
-            t_jax = best_of(lambda: jax.block_until_ready(fn(*fargs)), args.repeats)  # noqa: B023
             bare = bare_scan(jax, jnp, salience, record)
             jlam = jnp.asarray(lam, jnp.float32)
-            jax.block_until_ready(bare(jlam))
-            t_bare = best_of(lambda: jax.block_until_ready(bare(jlam)), args.repeats)  # noqa: B023
-            rows = [("neurorat", compile_s, t_jax)]
+            runs = {"neurorat": lambda: fn(*fargs), "bare scan": lambda: bare(jlam)}  # noqa: B023
             for lesion, label in LESIONS.items() if batch == 1 else ():
                 lfn, largs = neurorat_runner(jax, jnp, circuit, salience, record, 1, lesion)
-                jax.block_until_ready(lfn(*largs))
-                t_lesion = best_of(lambda: jax.block_until_ready(lfn(*largs)), args.repeats)  # noqa: B023
-                rows.append((f"  {label}", float("nan"), t_lesion))
-            rows.append(("bare scan", float("nan"), t_bare))
+                runs[f"  {label}"] = lambda lfn=lfn, largs=largs: lfn(*largs)
+            times = best_of_each(jax, runs, args.repeats)
+            rows = [("neurorat", compile_s, times.pop("neurorat"))]
+            rows += [(name, float("nan"), t) for name, t in times.items() if name != "bare scan"]
+            rows.append(("bare scan", float("nan"), times["bare scan"]))
             t_np = None
             if not args.no_numpy:
                 repeats = args.repeats if batch == 1 else max(1, args.repeats // 2)
