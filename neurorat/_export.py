@@ -19,7 +19,8 @@ structure, shapes and dtypes. A configuration that cannot be fingerprinted (an o
 stable description) is not exported. A file that cannot be read, is not an export or does not
 fit the arguments is traced again and written anew (atomically,
 :func:`neurorat._atomic.atomic_path`). Programs are kept only where the persistent cache is on
-(:func:`neurorat._jax_setup.exported_folder`).
+(:func:`neurorat._jax_setup.exported_folder`), and only the :data:`KEEP` most recently used of
+each name: every edit of a source file makes new keys, and the old files would pile up.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import enum
 import functools
 import hashlib
 import importlib.util
+import os
 import platform
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -39,6 +41,11 @@ import numpy as np
 from neurorat._atomic import atomic_path
 
 SUFFIX = ".jaxexport"
+
+KEEP = 16
+"""How many exported programs of one name (e.g. ``plus-maze-recorded``) the folder keeps: those
+most recently written or read (a program read back is touched); older ones are removed when a
+new one is written."""
 
 _JAX_SETTINGS = (
     "jax_enable_x64",
@@ -214,9 +221,7 @@ def exported_runner(
         leaves, tree = jax.tree.flatten(args)
         carry_tree = jax.tree.structure(args[carry_argument])
         if k not in memo:
-            memo[k] = _load_or_export(
-                fn, Path(folder) / f"{name}-{k}{SUFFIX}", tree, carry_tree, leaves, state
-            )
+            memo[k] = _load_or_export(fn, Path(folder), name, k, tree, carry_tree, leaves, state)
         call = memo[k]
         if call is None:  # this program could not be exported: traced as before
             return fn(*args)
@@ -230,14 +235,16 @@ def exported_runner(
     return run
 
 
-def _load_or_export(fn, path: Path, tree, carry_tree, leaves, state):
+def _load_or_export(fn, folder: Path, name: str, key: str, tree, carry_tree, leaves, state):
     from jax import export
 
+    path = folder / f"{name}-{key}{SUFFIX}"
     try:
         exported = export.deserialize(bytearray(path.read_bytes()))
         # (an export keeps no weak types; the key holds the arguments' own)
         if [a[:2] for a in _avals(exported.in_avals)] == [a[:2] for a in _avals(leaves)]:
             state["loaded"] += 1
+            _touch(path)
             return jax.jit(exported.call)
     except Exception:  # noqa: BLE001 - missing, corrupt, truncated or foreign: trace anew
         pass
@@ -256,6 +263,43 @@ def _load_or_export(fn, path: Path, tree, carry_tree, leaves, state):
     try:
         with atomic_path(path) as tmp:
             tmp.write_bytes(data)
+        prune(folder, name)
     except OSError:  # a read-only cache: use the export in this process only
         pass
     return jax.jit(exported.call)
+
+
+def _touch(path: Path) -> None:
+    try:
+        os.utime(path)
+    except OSError:  # a read-only cache
+        pass
+
+
+def prune(folder: Path, name: str, keep: int | None = None) -> list[Path]:
+    """Remove all but the ``keep`` (default :data:`KEEP`) most recently used exported programs
+    of ``name`` in ``folder``; returns those removed. Another process may be removing them too, or reading
+    one: a file gone before it is read is traced again."""
+
+    def used(path):
+        try:
+            return path.stat().st_mtime
+        except OSError:
+            return float("-inf")
+
+    keep = KEEP if keep is None else keep
+
+    def of_name(path):  # "<name>-<key>.jaxexport", the key one hexadecimal word
+        key = path.name[len(name) + 1 : -len(SUFFIX)]
+        return key.isalnum() and all(c in "0123456789abcdef" for c in key)
+
+    found = [path for path in Path(folder).glob(f"{name}-*{SUFFIX}") if of_name(path)]
+    files = sorted(found, key=used, reverse=True)
+    removed = []
+    for old in files[keep:]:
+        try:
+            old.unlink()
+            removed.append(old)
+        except OSError:
+            pass
+    return removed

@@ -7,7 +7,8 @@ environment variable ``NEURORAT_JAX_CACHE`` to a folder turns it on when ``neuro
 The command line's folder is ``$NEURORAT_JAX_CACHE`` or ``~/.cache/neurorat/jax``;
 ``NEURORAT_JAX_CACHE=off`` keeps it off everywhere. Beside the compiled programs, the folder's
 subfolder ``exported`` keeps traced programs (:mod:`neurorat._export`: the recorded plus-maze
-closed loop), so a later process neither traces nor lowers them; deleting the folder is safe.
+closed loop; the :data:`neurorat._export.KEEP` most recently used of each), so a later process
+neither traces nor lowers them; deleting the folder is safe.
 
 XLA logs a spurious "machine type doesn't match" error (C++ logging, not a Python warning) for
 every program it loads from the cache on some CPUs. The command line quiets XLA's C++ log

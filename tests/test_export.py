@@ -3,6 +3,8 @@ changes with what the program depends on, and a bad file traced again."""
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -190,3 +192,36 @@ def test_a_tree_is_described_by_its_static_values_not_their_addresses():
     runner = _runner("unused")
     unstable = (args[0], _Node(args[1], lambda: None), args[2])
     assert runner.key(*unstable) is None  # traced, never exported
+
+
+def test_only_the_most_recently_used_programs_of_a_name_are_kept(tmp_path, monkeypatch):
+    # old exports (other sources, other configurations) would pile up: a new one prunes them
+    monkeypatch.setattr(_export, "KEEP", 3)
+    for i in range(5):
+        old = tmp_path / f"test-loop-{i:064x}{_export.SUFFIX}"
+        old.write_bytes(b"old")
+        os.utime(old, (1000 + i, 1000 + i))
+    other = tmp_path / f"other-{0:064x}{_export.SUFFIX}"
+    other.write_bytes(b"another program's")
+    os.utime(other, (1, 1))
+    args = _arguments()
+    _runner(tmp_path)(*args)  # writes a new one, keeps the 2 newest old ones
+    kept = sorted(p.name for p in tmp_path.glob(f"test-loop-*{_export.SUFFIX}"))
+    new = f"test-loop-{_runner(tmp_path).key(*args)}{_export.SUFFIX}"
+    assert kept == sorted([new, f"test-loop-{3:064x}{_export.SUFFIX}",
+                           f"test-loop-{4:064x}{_export.SUFFIX}"])  # fmt: skip
+    assert other.exists()  # another name is left alone
+    # a program read back counts as used: it survives the next prune
+    path = tmp_path / new
+    os.utime(path, (10, 10))
+    assert _runner(tmp_path)(*args) is not None and path.stat().st_mtime > 10
+    assert _export.prune(tmp_path, "test-loop", keep=1) != [] and path.exists()
+
+
+def test_pruning_one_name_leaves_a_longer_name_alone(tmp_path):
+    longer = tmp_path / f"test-loop-brax-{0:064x}{_export.SUFFIX}"
+    longer.write_bytes(b"x")
+    mine = tmp_path / f"test-loop-{1:064x}{_export.SUFFIX}"
+    mine.write_bytes(b"x")
+    assert _export.prune(tmp_path, "test-loop", keep=0) == [mine]
+    assert longer.exists()
