@@ -1,6 +1,5 @@
-"""The plus-maze set-up runs as compiled programs (the initial state of a seed, the lanes
-stacked): the same arrays, dtypes and weak types, bit for bit, as the operations run one by one.
-A batch's lanes are set up on the host (the parameters once per condition) with the same values
+"""The plus-maze set-up runs as a compiled program (the initial state of a seed): the same
+arrays, dtypes and weak types, bit for bit, as the operations run one by one. A batch's lanes are set up on the host (the parameters once per condition) with the same values
 as each lane's own, and its groups of lanes run side by side on threads with the results of one
 group run alone."""
 
@@ -12,7 +11,7 @@ import numpy as np
 import pytest
 
 from neurorat.experiments import plus_maze
-from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol, _stack
+from neurorat.experiments.plus_maze import HostLanes, PlusMazeExperiment, PlusMazeProtocol
 
 
 @pytest.fixture(scope="module")
@@ -43,23 +42,29 @@ def test_seeds_give_different_initial_states(experiment):
     )
 
 
-def test_compiled_stack_equals_the_eager_one(experiment):
+def _eager_stack(trees):
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def test_host_stacking_equals_the_eager_one(experiment):
     lesions = [experiment.check_lesion(x) for x in ("sham", "amygdala", "stn")]
     entries = experiment.brain.lesion_entries(lesions)
     for trees in (
         [experiment.brain.params(x, entries=entries) for x in lesions],  # weakly typed leaves
         [experiment.initial(s) for s in (0, 1, 2)],
     ):
-        eager = jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
-        stacked = _stack(trees)
-        _assert_same(stacked, eager)
-        assert jax.tree.leaves(stacked)[0].shape[0] == 3
+        lanes = HostLanes.stack(trees)
+        assert lanes.lanes == 3
+        _assert_same(lanes.device_tree(), _eager_stack(trees), weak_types=False)
+        _assert_same(lanes.device_tree(slice(1, 2)), _eager_stack(trees[1:2]), weak_types=False)
+        _assert_same(lanes.take([2, 0]).device_tree(), _eager_stack([trees[2], trees[0]]),
+                     weak_types=False)  # fmt: skip
 
 
 def test_seeds_are_set_up_as_each_seed_alone(experiment):
     seeds = [0, 1, 2, 2**32 - 1]
     batched = experiment._lane_initial(seeds).device_tree()
-    alone = plus_maze._stack([experiment.initial(seed) for seed in seeds])
+    alone = _eager_stack([experiment.initial(seed) for seed in seeds])
     _assert_same(batched, alone, weak_types=False)
 
 
@@ -68,7 +73,7 @@ def test_lane_parameters_are_each_conditions_own(experiment):
     lanes = [sham, amygdala, sham, amygdala, amygdala]
     entries = experiment.brain.lesion_entries(lanes)
     got = experiment._lane_params(lanes, entries).device_tree()
-    want = plus_maze._stack([experiment.brain.params(c, entries=entries) for c in lanes])
+    want = _eager_stack([experiment.brain.params(c, entries=entries) for c in lanes])
     _assert_same(got, want, weak_types=False)  # host arrays are strongly typed
     # and the two conditions' lanes really differ (the silenced amygdala's gain)
     differ = [not np.array_equal(leaf[0], leaf[1]) for leaf in jax.tree.leaves(got) if leaf.ndim]

@@ -393,8 +393,10 @@ class PlusMazeExperiment:
         on the host, lanes first): each group is a compiled call of ``fn`` of its own, the
         groups of a chunk run at once on as many threads as there are cores (a one-kernel call
         runs on one core, and each lane's results do not depend on the others in its batch), and
-        their step records are joined on the host. Returns the step records and the final
-        carry (NumPy)."""
+        their step records are joined on the host. A chunk length not run before by this
+        runner starts with its first group alone, so that its program compiles (or loads) once,
+        not on every thread at the same time. Returns the step records (NumPy) and the final
+        carry."""
         total = self.protocol.total
         size = carry.lanes // groups
 
@@ -410,13 +412,16 @@ class PlusMazeExperiment:
             c, out = fn(params[g], c, ks)
             return c, jax.tree.map(np.asarray, out)
 
+        compiled = self._compiled.setdefault("group shapes", set())
+
         def run_chunk(cs, begin, stop):
             ks = jnp.arange(begin, stop, dtype=jnp.int32)
             if pool is None:
                 results = [run_group(g, c, ks) for g, c in enumerate(cs)]
             else:
-                # the first group alone first, so that its program compiles (or loads) once
-                first = [run_group(0, cs[0], ks)] if begin == 0 else []
+                shape = (id(fn), size, stop - begin)
+                first = [] if shape in compiled else [run_group(0, cs[0], ks)]
+                compiled.add(shape)
                 rest = range(len(first), groups)
                 results = first + list(
                     pool.map(run_group, rest, cs[len(first) :], [ks] * len(rest))
@@ -565,17 +570,6 @@ def lane_groups(lanes: int) -> int:
     return max(1, side_by_side * -(-needed // side_by_side))
 
 
-def _stack(trees):
-    """The pytrees ``trees`` (of one structure) stacked leaf by leaf along a new leading axis,
-    as one compiled program (eagerly: one program per leaf, ~240 for the closed loop's carry)."""
-    return _stacked(*trees)
-
-
-@jax.jit
-def _stacked(*trees):
-    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
-
-
 def _host(x) -> np.ndarray:
     """``x`` as a NumPy array of the dtype JAX gives it (a Python float becomes float32)."""
     return np.asarray(jnp.asarray(x))
@@ -600,12 +594,6 @@ class HostLanes:
         treedef = flat[0][1]
         leaves = tuple(np.stack([_host(f[0][i]) for f in flat]) for i in range(len(flat[0][0])))
         return cls(treedef, leaves)
-
-    @classmethod
-    def of(cls, tree) -> HostLanes:
-        """A batched pytree (lanes first) brought to the host."""
-        leaves, treedef = jax.tree_util.tree_flatten(tree)
-        return cls(treedef, tuple(_host(x) for x in leaves))
 
     @property
     def lanes(self) -> int:
