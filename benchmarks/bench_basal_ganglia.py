@@ -161,8 +161,8 @@ def main():
     jax.config.update("jax_platform_name", args.device)
     import jax.numpy as jnp
 
-    from neurorat.circuits import basal_ganglia
-    from neurorat.experiments.selection import standard_experiment, standard_schedule
+    from neurorat.experiments.selection.experiment import standard_experiment, standard_schedule
+    from neurorat.models.gpr import basal_ganglia
 
     salience, _ = standard_schedule(N_CHANNELS, DT)
     n_steps = salience.shape[0]

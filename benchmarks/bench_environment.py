@@ -19,8 +19,8 @@ import time
 import jax
 import jax.numpy as jnp
 
-from neurorat._jax_setup import enable_compilation_cache
 from neurorat.environments import PlusMaze, rollout
+from neurorat.runtime.cache import enable_compilation_cache
 
 
 def make_program(env, batch: int | None):

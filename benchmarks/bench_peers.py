@@ -40,11 +40,13 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from neurorat.runtime.recording import Recording
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_basal_ganglia import best_of, neurorat_runner, numpy_run  # noqa: E402
 
-from neurorat.circuits import basal_ganglia  # noqa: E402
-from neurorat.experiments.selection import standard_schedule  # noqa: E402
+from neurorat.experiments.selection.experiment import standard_schedule  # noqa: E402
+from neurorat.models.gpr import basal_ganglia  # noqa: E402
 
 DT = 0.001
 N_CHANNELS = 6
@@ -124,15 +126,15 @@ def bench_selection(args) -> None:
 # ----------------------------------------------------------------------------- (b)
 def bench_place_cells(args) -> None:
     """(b) a place-cell agent, 10,250 steps."""
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 
     steps = args.steps
     print(f"\n(b) place-cell agent: {steps} steps of {CONTROL_DT * 1e3:g} ms")
     third = steps // 3
     protocol = PlusMazeProtocol(third, third, steps - 2 * third)
     experiment = PlusMazeExperiment("kinematic", protocol=protocol)
-    first, _ = timed(lambda: experiment.run(0, full=False))
-    t = best_of(lambda: experiment.run(1, full=False), args.repeats)
+    first, _ = timed(lambda: experiment.run(0, recording=Recording(variables="metrics")))
+    t = best_of(lambda: experiment.run(1, recording=Recording(variables="metrics")), args.repeats)
     record(
         "b", "neurorat kinematic rat, whole brain (128 place slots)", t, f"first call {first:.1f} s"
     )
@@ -164,12 +166,12 @@ def bench_place_cells(args) -> None:
 # ----------------------------------------------------------------------------- (c)
 def bench_plus_maze(args) -> None:
     """(c) the full replication protocol."""
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     print(f"\n(c) plus-maze replication: {STEPS} control steps per rat")
     experiment = PlusMazeExperiment("kinematic")
-    first, _ = timed(lambda: experiment.run(0, full=False))
-    t = best_of(lambda: experiment.run(1, full=False), args.repeats)
+    first, _ = timed(lambda: experiment.run(0, recording=Recording(variables="metrics")))
+    t = best_of(lambda: experiment.run(1, recording=Recording(variables="metrics")), args.repeats)
     record("c", "kinematic, one rat", t, f"first call {first:.1f} s")
     n = args.rats
     first_b, _ = timed(lambda: experiment.run_batch(range(n), ["sham"]))
@@ -177,7 +179,7 @@ def bench_plus_maze(args) -> None:
     record("c", f"kinematic, batch of {n} rats", t_b, f"first call {first_b:.1f} s")
     if args.brax:
         brax = PlusMazeExperiment("brax")
-        t_brax, _ = timed(lambda: brax.run(0, full=False))
+        t_brax, _ = timed(lambda: brax.run(0, recording=Recording(variables="metrics")))
         record("c", "brax, one rat (includes compile)", t_brax)
 
 
@@ -211,8 +213,8 @@ def bench_start_up(args) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NEURORAT_JAX_CACHE=str(Path(tmp) / "cache"))
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-        imports, note = cli_seconds(["-c", "import neurorat.experiments.plus_maze"], env)
-        record("d", "import neurorat.experiments.plus_maze", imports, note)
+        imports, note = cli_seconds(["-c", "import neurorat.experiments.plus_maze.experiment"], env)
+        record("d", "import neurorat.experiments.plus_maze.experiment", imports, note)
         for label in ("empty cache", "filled cache", "filled cache, again"):
             out = Path(tmp) / label.replace(" ", "_").replace(",", "")
             command = ["-c", "from neurorat.cli import main; main()", "run", "plus-maze"]

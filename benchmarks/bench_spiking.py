@@ -6,7 +6,7 @@ Run with ``python benchmarks/bench_spiking.py [--quick] [--neurons 100] [--batch
 dt = 1 ms (5000 steps) and the spiking model (``basal_ganglia(neurons="lif")``) at dt = 0.1 ms
 (50,000 steps), each as a jitted ``lax.scan`` of the compiled step recording GPi, one circuit and
 a vmapped batch (one dopamine level per circuit), then ``simulate()``-level experiments
-(:func:`~neurorat.experiments.spiking_selection.spiking_experiment`, the 11 x 11 sweep with 1 s
+(:func:`~neurorat.experiments.selection.spiking.spiking_experiment`, the 11 x 11 sweep with 1 s
 holds), and the rat: a plus-maze batch (``--rat-seeds`` seeds, ``--rat-steps`` control steps
 per stage, kinematic physics) with the rate brain and with the spiking one
 (``brain.neurons=lif``, ``--rat-neurons`` per channel, the circuit at 0.1 ms: 500 circuit steps
@@ -26,11 +26,16 @@ import time
 import jax
 import jax.numpy as jnp
 
-from neurorat.circuits import basal_ganglia, compile_circuit
-from neurorat.circuits.spiking_basal_ganglia import SPIKING_DT
-from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
-from neurorat.experiments.selection import efficiency_sweep, standard_experiment, standard_schedule
-from neurorat.experiments.spiking_selection import spiking_experiment, spiking_sweep
+from neurorat.circuits import compile_circuit
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
+from neurorat.experiments.selection.experiment import (
+    efficiency_sweep,
+    standard_experiment,
+    standard_schedule,
+)
+from neurorat.experiments.selection.spiking import spiking_experiment, spiking_sweep
+from neurorat.models.gpr import basal_ganglia
+from neurorat.models.spiking_basal_ganglia import SPIKING_DT
 
 RATE_DT = 0.001
 N_CHANNELS = 6

@@ -23,6 +23,8 @@ import os
 import platform
 import time
 
+from neurorat.runtime.recording import Recording
+
 CONDITIONS = {"sham": "sham", "amygdala": "amygdala", "hippocampus": "hippocampus",
               "stn=0.5": "stn=0.5"}  # fmt: skip
 
@@ -45,7 +47,7 @@ def main() -> None:
 
     jax.config.update("jax_platform_name", args.device)
 
-    from neurorat.experiments.plus_maze import PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol
     from neurorat.studies import core, study
     from neurorat.studies.protocols import _plus_maze_experiment
 
@@ -75,7 +77,7 @@ def main() -> None:
 
     core._run_batch = timed
     t0 = time.perf_counter()
-    study("plus_maze", CONDITIONS, args.seeds, batch_size=args.batch_size, progress=False,
+    study("plus_maze", CONDITIONS, args.seeds, batch_size=args.batch_size,
           protocol_options=options)  # fmt: skip
     t_study = time.perf_counter() - t0
     core._run_batch = real
@@ -90,7 +92,7 @@ def main() -> None:
     for lesion in CONDITIONS.values():
         for seed in range(args.seeds):
             t1 = time.perf_counter()
-            exp.run(seed, lesion, full=False)
+            exp.run(seed, lesion, recording=Recording(variables="metrics"))
             run_times.append(time.perf_counter() - t1)
     t_seq = time.perf_counter() - t0
     seq_steady = sum(run_times[1:])
@@ -116,7 +118,7 @@ def sweep(protocol, sizes: list[int], repeats: int, baseline: bool = False) -> N
     import jax
 
     from neurorat.experiments import plus_maze
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     experiment = PlusMazeExperiment("kinematic", protocol=protocol)
     runtimes = {"study": experiment}

@@ -28,17 +28,20 @@ CONDITIONS = {"sham": "sham", "amygdala": "amygdala", "hippocampus": "hippocampu
               "stn=0.5": "stn=0.5"}  # fmt: skip
 
 
-def dataset_run_batch(self, pairs, *, record: bool, progress: bool = False) -> list[dict]:
+def dataset_run_batch(self, pairs, *, record: bool, meter=None) -> list[dict]:
     """``PlusMazeStudy.run_batch`` as before 2026-12-14: each lane's metrics from its own
-    Dataset (the same numbers, ``tests/agent/test_metric_arrays.py``)."""
-    from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
+    Dataset (the same numbers, ``tests/experiments/plus_maze/test_metric_arrays.py``)."""
+    from neurorat.experiments.plus_maze.experiment import METRICS
+    from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
     from neurorat.lesion import Lesion
+    from neurorat.runtime.recording import Recording
     from neurorat.studies.firing_rates import mean_firing_rates
     from neurorat.studies.protocols import _strip, flatten_plus_maze_metrics
 
     exp = self.experiment
+    recording = Recording() if record else Recording(variables=METRICS)
     pairs = [(self.condition(Lesion.parse(lesion)), seed) for lesion, seed in pairs]
-    records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
+    records = exp.run_pairs(pairs, recording=recording, meter=meter, entries=self._entries)
     results = []
     for i, (lesion, seed) in enumerate(pairs):
         one = {k: v[i] for k, v in records.items()}
@@ -72,7 +75,7 @@ def timed(owner, name: str, totals: dict):
 
 def measure(seeds, options, batch_size, way) -> dict:
     """One timed study (``way``: ``"arrays"``, the current batch, or ``"dataset"``)."""
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
     from neurorat.studies import core, study
     from neurorat.studies.protocols import PlusMazeStudy
 
@@ -84,7 +87,7 @@ def measure(seeds, options, batch_size, way) -> dict:
         with timed(PlusMazeExperiment, "run_pairs", totals), timed(core, "_run_batch", totals):
             start = time.perf_counter()
             study("plus_maze", CONDITIONS, seeds, protocol_options=options,
-                  batch_size=batch_size, progress=False)  # fmt: skip
+                  batch_size=batch_size)  # fmt: skip
             wall = time.perf_counter() - start
     finally:
         PlusMazeStudy.run_batch = real_run_batch
@@ -126,7 +129,7 @@ def sweep_one(args, options: dict, batch_size: int) -> None:
           f"{batch_size}")  # fmt: skip
     start = time.perf_counter()
     study("plus_maze", CONDITIONS, 16, protocol_options=options,
-          batch_size=batch_size, progress=False)  # fmt: skip
+          batch_size=batch_size)  # fmt: skip
     print(f"warm-up study (compile included): {time.perf_counter() - start:.1f} s")
     ways = ["arrays", "dataset"] if args.baseline else ["arrays"]
     results = {way: [] for way in ways}

@@ -1,7 +1,7 @@
 """Check that the closed loop's results are bit-identical to a saved reference.
 
 ``python benchmarks/check_closed_loop_identity.py save REF.npz`` runs ``run_batch`` of 4 seeds x
-["sham", "amygdala"], kinematic, ``full=False``, over the paper's protocol and saves ``x``,
+["sham", "amygdala"], kinematic, the metrics recording, over the paper's protocol and saves ``x``,
 ``y``, ``mode`` and ``place_value``; ``... check REF.npz`` runs it again and compares bit for
 bit (exit status 1 on any difference). Used before and after a change meant to speed the loop
 up without changing its results.
@@ -19,11 +19,11 @@ NAMES = ("x", "y", "mode", "place_value")
 
 def run() -> dict:
     """The four variables of the reference batch, as NumPy arrays."""
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     exp = PlusMazeExperiment("kinematic")
     t0 = time.perf_counter()
-    ds = exp.run_batch([0, 1, 2, 3], ["sham", "amygdala"], full=False)
+    ds = exp.run_batch([0, 1, 2, 3], ["sham", "amygdala"])
     print(f"run_batch: {time.perf_counter() - t0:.1f} s")
     return {name: np.asarray(ds[name].values) for name in NAMES}
 

@@ -24,6 +24,8 @@ import time
 
 import numpy as np
 
+from neurorat.runtime.recording import Recording
+
 CONDITIONS = [
     "sham",
     "amygdala",
@@ -50,9 +52,9 @@ def digest(values) -> dict:
     items = values.data_vars.items() if hasattr(values, "data_vars") else values.items()
     for name, value in items:
         array = np.ascontiguousarray(np.asarray(value))
-        out[str(name)] = f"{array.dtype.str} {array.shape} " + hashlib.sha256(
-            array.tobytes()
-        ).hexdigest()
+        out[str(name)] = (
+            f"{array.dtype.str} {array.shape} " + hashlib.sha256(array.tobytes()).hexdigest()
+        )
     return out
 
 
@@ -62,7 +64,7 @@ def case_simulate() -> dict:
     from neurorat.circuits.plasticity import Hebbian
     from neurorat.populations import LeakyIntegrator, Ramp
 
-    bg = nr.circuits.basal_ganglia(6)
+    bg = nr.models.basal_ganglia(6)
     rng = np.random.default_rng(0)
     salience = rng.uniform(0, 1, (3, 400, 6)).astype(np.float32)
     out = {}
@@ -75,14 +77,15 @@ def case_simulate() -> dict:
     out |= {f"conditions.{k}": v for k, v in digest(conds).items()}
     batch = nr.simulate(bg, {"salience": salience}, 0.001, batch_dim="trial", seed=[0, 1])
     out |= {f"batch.{k}": v for k, v in digest(batch).items()}
-    chunked = nr.simulate(bg, {"salience": salience[1]}, 0.001, chunk_steps=150)
+    chunked = nr.simulate(bg, {"salience": salience[1]}, 0.001,
+                          recording=nr.runtime.Recording(chunk_steps=150))  # fmt: skip
     out |= {f"chunked.{k}": v for k, v in digest(chunked).items()}
     c = Circuit("hebbian")
     c.add_input("x", 3)
     c.add_population("y", LeakyIntegrator(3, tau=0.02, output=Ramp(0.0, 1.0), noise=0.05))
     c.connect("x", "y", pattern=np.full((3, 3), 0.2), rule=Hebbian(eta=0.5, decay=0.1))
     plastic = nr.simulate(
-        c, {"x": salience[2, :, :3]}, 0.001, seed=[3, 4], record=["y", "weights:x->y"],
+        c, {"x": salience[2, :, :3]}, 0.001, seed=[3, 4], recording=["y", "weights:x->y"],
         conditions=["sham", "learning(x->y)@0.1:0.2"],
     )  # fmt: skip
     out |= {f"plastic.{k}": v for k, v in digest(plastic).items()}
@@ -90,7 +93,7 @@ def case_simulate() -> dict:
 
 
 def case_selection() -> dict:
-    from neurorat.experiments.selection import efficiency_sweep, standard_experiment
+    from neurorat.experiments.selection.experiment import efficiency_sweep, standard_experiment
 
     out = {}
     ds = standard_experiment(conditions=["sham", "stn", "gpe=0.5@1:3", "dopamine=0.05"])
@@ -102,7 +105,7 @@ def case_selection() -> dict:
 
 
 def case_spiking_selection() -> dict:
-    from neurorat.experiments.spiking_selection import spiking_experiment, spiking_sweep
+    from neurorat.experiments.selection.spiking import spiking_experiment, spiking_sweep
 
     out = {}
     ds = spiking_experiment(neurons_per_channel=20, conditions=["sham", "stn"],
@@ -115,8 +118,8 @@ def case_spiking_selection() -> dict:
 
 
 def case_resting_levels() -> dict:
-    from neurorat.agent import RatBrain
-    from neurorat.agent.brain import BrainConfig
+    from neurorat.models.rat import RatBrain
+    from neurorat.models.rat.brain import BrainConfig
 
     out = {}
     for label, config in {
@@ -131,29 +134,29 @@ def case_resting_levels() -> dict:
 
 
 def case_plus_maze_batch() -> dict:
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     exp = PlusMazeExperiment("kinematic")
-    ds = exp.run_batch([0, 1, 2, 3], CONDITIONS, full=False)
+    ds = exp.run_batch([0, 1, 2, 3], CONDITIONS)
     return digest(ds)
 
 
 def case_plus_maze_recorded() -> dict:
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     exp = PlusMazeExperiment("kinematic")
-    return digest(exp.run(5, "hippocampus=0.5@200:3000steps", full=True))
+    return digest(exp.run(5, "hippocampus=0.5@200:3000steps"))
 
 
 def case_spiking_rat() -> dict:
-    from neurorat.agent.brain import BrainConfig
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.models.rat.brain import BrainConfig
 
     exp = PlusMazeExperiment(
         "kinematic", protocol=PlusMazeProtocol(pretraining=40, training=40, recall=40),
         config=BrainConfig(neurons="lif", neurons_per_channel=5),
     )  # fmt: skip
-    ds = exp.run_batch([0, 1], ["sham", "dorsal.gpe=0.5"], full=True)
+    ds = exp.run_batch([0, 1], ["sham", "dorsal.gpe=0.5"], recording=Recording())
     return digest(ds)
 
 
@@ -162,20 +165,20 @@ def case_studies() -> dict:
 
     out = {}
     pm = nr.study("plus_maze", ["sham", "amygdala", "w:hippocampus.place_width=0.3"], seeds=3,
-                  progress=False, protocol_options=SHORT)  # fmt: skip
+                  protocol_options=SHORT)  # fmt: skip
     out |= {f"plus_maze.{k}": v for k, v in digest(pm).items()}
-    sel = nr.study("selection", ["sham", "stn", "gpe=0.5"], seeds=2, progress=False)
+    sel = nr.study("selection", ["sham", "stn", "gpe=0.5"], seeds=2)
     out |= {f"selection.{k}": v for k, v in digest(sel).items()}
     return out
 
 
 def case_brax() -> dict:
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 
     exp = PlusMazeExperiment(
         "brax", protocol=PlusMazeProtocol(pretraining=30, training=30, recall=30)
     )
-    return digest(exp.run_batch([0, 1], ["sham", "amygdala"], full=True))
+    return digest(exp.run_batch([0, 1], ["sham", "amygdala"], recording=Recording()))
 
 
 CASES = {

@@ -26,7 +26,7 @@ the same limit. XLA's cost analysis of one compiled control step of one lane cou
 scan over the control step's first ``substeps - 1`` circuit steps once, so its flops and bytes
 are corrected by ``substeps - 2`` times those of that scan's body (one circuit step and the
 spike and rate sums, compiled alone). The throughput is the study's own path:
-``PlusMazeExperiment.run_pairs`` (``full=False``: one-kernel lane groups on the CPU) of a batch
+``PlusMazeExperiment.run_pairs`` (the metrics recording: one-kernel lane groups on the CPU) of a batch
 of ``--batches`` rats over ``--steps`` control steps (a third per stage), the second call timed
 (best of 2); a batch of one runs padded to two lanes.
 """
@@ -80,8 +80,8 @@ def spiking_profile(args):
     import jax
     import jax.numpy as jnp
 
-    from neurorat.agent import BrainConfig
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.models.rat import BrainConfig
 
     third = max(1, args.steps // 3)
     config = BrainConfig(neurons="lif", neurons_per_channel=args.neurons_per_channel)
@@ -157,7 +157,7 @@ def main():
     args.steps = 2000 if args.steps is None else args.steps
     import jax.numpy as jnp
 
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     exp = PlusMazeExperiment("kinematic")
     brain, env = exp.brain, exp.env

@@ -7,7 +7,7 @@ for pool sizes 10 ... 1000 neurons per channel and several tuning seeds, and wri
 - ``spiking_convergence.png``: the largest difference of the GPi phase means (last 200 ms of
   each phase, every channel) from the rate model against the pool size, per seed and their
   mean, with the first-order bound ``K eps(n)`` the tests use
-  (:func:`neurorat.circuits.spiking_basal_ganglia.error_bound`);
+  (:func:`neurorat.models.spiking_basal_ganglia.error_bound`);
 - ``spiking_selection.png``: GPi of channels 1 and 2 over time, rate model and a 100-neuron
   spiking model, and a raster of the ten most active GPi neurons of channels 1 and 2.
 
@@ -27,11 +27,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from neurorat.circuits import basal_ganglia  # noqa: E402
-from neurorat.circuits.spiking_basal_ganglia import SPIKING_DT, error_bound  # noqa: E402
-from neurorat.experiments.selection import standard_experiment  # noqa: E402
-from neurorat.experiments.spiking_selection import phase_means, spiking_experiment  # noqa: E402
-from neurorat.simulation import simulate  # noqa: E402
+from neurorat.experiments.selection.experiment import standard_experiment  # noqa: E402
+from neurorat.experiments.selection.spiking import phase_means, spiking_experiment  # noqa: E402
+from neurorat.models.gpr import basal_ganglia  # noqa: E402
+from neurorat.models.spiking_basal_ganglia import SPIKING_DT, error_bound  # noqa: E402
+from neurorat.runtime.simulation import simulate  # noqa: E402
 
 SIZES = (10, 30, 100, 300, 1000)
 SEEDS = (0, 1, 2)
@@ -76,7 +76,7 @@ def plot_selection(path, n=100, seed=0):
     circuit = basal_ganglia(neurons="lif", neurons_per_channel=n, seed=seed)
     spiking = spiking_experiment(circuit=circuit, seed=seed)
     salience, _ = _schedule()
-    spikes = simulate(circuit, {"salience": salience}, SPIKING_DT, record=["gpi_spikes"])
+    spikes = simulate(circuit, {"salience": salience}, SPIKING_DT, recording=["gpi_spikes"])
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True,
                                       gridspec_kw={"height_ratios": [2, 1]})  # fmt: skip
     for channel, color in ((1, "C0"), (2, "C1")):
@@ -100,7 +100,7 @@ def plot_selection(path, n=100, seed=0):
 
 
 def _schedule():
-    from neurorat.experiments.selection import standard_schedule
+    from neurorat.experiments.selection.experiment import standard_schedule
 
     return standard_schedule(6, SPIKING_DT)
 

@@ -22,8 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import neurorat as nr  # noqa: E402
-from neurorat.circuits import basal_ganglia, efficiency, resting_level  # noqa: E402
-from neurorat.experiments import standard_schedule  # noqa: E402
+from neurorat.analysis.selection import efficiency, resting_level  # noqa: E402
+from neurorat.experiments.selection import standard_schedule  # noqa: E402
+from neurorat.models.gpr import basal_ganglia  # noqa: E402
 
 
 def sweep(levels, kind: str, phase_duration: float, dt: float = 0.001):
@@ -32,7 +33,7 @@ def sweep(levels, kind: str, phase_duration: float, dt: float = 0.001):
     bg = basal_ganglia(6)
     salience, phase = standard_schedule(6, dt=dt, phase_duration=phase_duration)
     conditions = {f"{kind}={v:g}": f"{kind}={v:g}" for v in levels}
-    ds = nr.simulate(bg, {"salience": salience}, dt=dt, conditions=conditions, record=["gpi"])
+    ds = nr.simulate(bg, {"salience": salience}, dt=dt, conditions=conditions, recording=["gpi"])
     ds = ds.assign_coords(phase=("time", phase))
     rest = resting_level(ds.gpi)
     end_of_phase3 = ds.gpi.isel(time=np.nonzero(phase == 3)[0][-1])

@@ -24,6 +24,7 @@ CONDITIONS = {"sham": "sham", "no-amygdala": "amygdala", "no-place-cells": "plac
 
 def main(argv=None):
     """Run the study and plot clean selection in recall per group; returns the Dataset."""
+    from neurorat.runtime import TqdmProgressMeter
     from neurorat.studies import study
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -40,7 +41,7 @@ def main(argv=None):
         physics="kinematic",
         out=args.out,
         batch_size=8,
-        progress=not args.small,
+        meter=None if args.small else TqdmProgressMeter(),
         protocol_options=options,
     )
     metrics = [v for v in ds.data_vars if set(ds[v].dims) == {"condition", "seed"}]

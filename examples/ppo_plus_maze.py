@@ -32,7 +32,7 @@ SMALL = {"timesteps": 2_000, "envs": 4, "episode": 50, "evals": 2, "seeds": 2}
 
 def brain_reward_rate(seeds, protocol) -> np.ndarray:
     """Reward per minute of simulated time in the recall stage, per seed, of the intact brain."""
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     experiment = PlusMazeExperiment("kinematic", protocol)
     reward = experiment.run_pairs([(None, seed) for seed in seeds])["reward"]  # (seed, step)
@@ -47,7 +47,7 @@ def train_ppo(size: dict, seed: int = 0):
     from brax.training.agents.ppo import train as ppo
 
     from neurorat.environments import RelightWrapper, RLWrapper
-    from neurorat.experiments.plus_maze import PlusMazeExperiment
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
     maze_env = PlusMazeExperiment("kinematic").env
     network = functools.partial(
@@ -89,7 +89,7 @@ def output_file(out: Path) -> Path:
 
 def main(argv=None):
     """Train, score the brain, plot both; returns (curve, brain rates per seed)."""
-    from neurorat.experiments.plus_maze import PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))

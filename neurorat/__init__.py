@@ -3,7 +3,7 @@
 The public API is re-exported here; implementation lives in private-by-convention modules.
 Everything loads lazily on first use: ``import neurorat`` imports neither JAX nor Brax,
 changes no process-wide setting and writes nothing. Subpackages are attributes
-(``nr.environments``, ``nr.agent``, ...), imported when first touched.
+(``nr.environments``, ``nr.models``, ...), imported when first touched.
 
 JAX's persistent compilation cache is switched on by the ``neurorat`` command line, by
 :func:`enable_compilation_cache`, or at import when the environment variable
@@ -23,24 +23,33 @@ except metadata.PackageNotFoundError:  # running from a source tree that was nev
 
 _EXPORTS = {
     "Circuit": "neurorat.circuits",
-    "CircuitError": "neurorat.circuits",
+    "CircuitError": "neurorat.errors",
     "Lesion": "neurorat.lesion",
-    "LesionError": "neurorat.lesion",
-    "enable_compilation_cache": "neurorat._jax_setup",
-    "load": "neurorat.recording",
-    "save": "neurorat.recording",
-    "simulate": "neurorat.simulation",
+    "LesionError": "neurorat.errors",
+    "NeuroratError": "neurorat.errors",
+    "ParameterError": "neurorat.errors",
+    "StudyError": "neurorat.errors",
+    "enable_compilation_cache": "neurorat.runtime.cache",
+    "load": "neurorat.recordings.netcdf",
+    "save": "neurorat.recordings.netcdf",
+    "simulate": "neurorat.runtime.simulation",
     "study": "neurorat.studies",
 }
 _SUBPACKAGES = (
-    "agent",
     "analysis",
     "circuits",
     "cli",
     "environments",
+    "errors",
+    "exchange",
     "experiments",
+    "lesion",
+    "models",
+    "parameters",
     "plots",
     "populations",
+    "recordings",
+    "runtime",
     "studies",
 )
 

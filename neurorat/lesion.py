@@ -48,7 +48,8 @@ import dataclasses
 import math
 import re
 
-from neurorat._names import unknown_name_message
+from neurorat._core.names import unknown_name_message
+from neurorat.errors import LesionError
 
 SHAM_WORDS = ("", "sham", "intact", "none", "control")
 UNITS = {"s": 1.0, "ms": 1e-3, "steps": None, "step": None}
@@ -63,10 +64,6 @@ _WINDOW = re.compile(
 )
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 _LEARNING = re.compile(r"^learning\s*\(\s*(?P<inner>.*?)\s*\)$")
-
-
-class LesionError(ValueError):
-    """A lesion is malformed, out of range, or names something the circuit does not have."""
 
 
 @dataclasses.dataclass(frozen=True)

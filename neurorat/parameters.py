@@ -14,7 +14,7 @@ pass through transformations unchecked, and only what a user builds is checked.
 
 A :class:`ParameterSpace` gathers the parameters of a whole model under dotted paths
 (``motor.fap_duration``, ``hippocampus.place_width``, ``dorsal.dopamine``); it resolves a path,
-suggesting the nearest valid one (:func:`neurorat._names.unknown_name_message`), checks a mapping
+suggesting the nearest valid one (:func:`neurorat._core.names.unknown_name_message`), checks a mapping
 of settings, parses ``path=value`` text (the command line's ``--set``) and splits the parameter
 settings out of a lesion (the lesion grammar's ``path=value`` terms, ``docs/lesions.md``).
 """
@@ -29,17 +29,14 @@ from collections.abc import Iterable, Mapping
 import jax
 import numpy as np
 
-from neurorat._names import unknown_name_message
+from neurorat._core.names import unknown_name_message
+from neurorat.errors import ParameterError
 
 KINDS = ("float", "int", "bool", "str", "array")
 """The declared types of a parameter (a field's annotation names one of them; ``jax.Array`` and
 ``np.ndarray`` are ``array``)."""
 
 _ANNOTATIONS = {"float": "float", "int": "int", "bool": "bool", "str": "str"}
-
-
-class ParameterError(ValueError):
-    """A parameter name is unknown, or its value has the wrong type or lies outside its range."""
 
 
 @dataclasses.dataclass(frozen=True)

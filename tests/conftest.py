@@ -6,6 +6,6 @@ import os
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
-from neurorat._jax_setup import enable_compilation_cache  # noqa: E402
+from neurorat.runtime.cache import enable_compilation_cache  # noqa: E402
 
 enable_compilation_cache()

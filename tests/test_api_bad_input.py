@@ -18,16 +18,17 @@ from click.testing import CliRunner
 
 import neurorat as nr
 from neurorat import Lesion, LesionError
-from neurorat._names import nearest
-from neurorat._seeds import MAX_SEED, SeedError
-from neurorat.circuits import Circuit, basal_ganglia, compile_circuit, resolve_lesion
-from neurorat.experiments import selection as selection_module
+from neurorat._core.names import nearest
+from neurorat._core.seeds import MAX_SEED, SeedError
+from neurorat.circuits import Circuit, compile_circuit, resolve_lesion
+from neurorat.experiments.selection import experiment as selection_module
 from neurorat.lesion import check_windows
+from neurorat.models.gpr import basal_ganglia
 from neurorat.populations import LeakyIntegrator, Ramp
 from neurorat.studies.core import normalise_seeds
 from neurorat.studies.protocols import StudyError
 
-simulate_module = importlib.import_module("neurorat.simulation")
+simulate_module = importlib.import_module("neurorat.runtime.simulation")
 
 DRIVE = {"drive": [0.6, 0.4]}
 DURATION = 0.3  # 300 steps of 1 ms
@@ -61,7 +62,7 @@ def no_compile(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("a simulation was compiled or started")
 
-    monkeypatch.setattr(simulate_module, "_runner", boom)
+    monkeypatch.setattr(simulate_module, "run", boom)
     monkeypatch.setattr(selection_module, "simulate", boom)
 
 
@@ -179,7 +180,7 @@ def test_the_cli_refuses_a_selection_window_outside_the_run(tmp_path):
 # ------------------------------------------------------------------ the plus maze (no run)
 @pytest.fixture(scope="module")
 def maze():
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 
     return PlusMazeExperiment("kinematic", protocol=PlusMazeProtocol(20, 20, 20))
 
@@ -189,8 +190,10 @@ def no_maze_run(maze, monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("a plus-maze run was compiled or started")
 
-    monkeypatch.setattr(maze, "_runner", boom)
-    monkeypatch.setattr(maze, "_scan", boom)
+    from neurorat.experiments.plus_maze import experiment
+
+    monkeypatch.setattr(maze, "program", boom)
+    monkeypatch.setattr(experiment, "run_program", boom)
 
 
 @pytest.mark.parametrize(
@@ -282,9 +285,9 @@ def test_simulate_refuses_seeds_that_are_not_distinct_32_bit_integers(circuit, s
 
 
 def test_simulate_accepts_the_largest_seed_and_numpy_integers(circuit):
-    ds = run(circuit, seed=np.int64(MAX_SEED), record=["a"])
+    ds = run(circuit, seed=np.int64(MAX_SEED), recording=["a"])
     assert ds.attrs["seed"] == MAX_SEED
-    many = run(circuit, seed=np.array([0, MAX_SEED]), record=["a"])
+    many = run(circuit, seed=np.array([0, MAX_SEED]), recording=["a"])
     assert list(many.seed.values) == [0, MAX_SEED]
 
 
@@ -375,8 +378,8 @@ def test_repeated_lesion_options_on_the_command_line_are_a_usage_error(tmp_path)
 
 
 def test_record_names_each_population_once(circuit, no_compile):
-    with pytest.raises(ValueError, match="record names 'a' twice"):
-        run(circuit, record=["a", "a"])
+    with pytest.raises(ValueError, match="names 'a' twice"):
+        run(circuit, recording=["a", "a"])
 
 
 def test_two_conditions_that_are_the_same_lesion_are_refused(circuit, no_compile):
@@ -387,6 +390,6 @@ def test_two_conditions_that_are_the_same_lesion_are_refused(circuit, no_compile
 
 
 def test_a_dict_labels_repeated_conditions(circuit):
-    ds = run(circuit, conditions={"sham": "sham", "intact": "intact"}, record=["a"])
+    ds = run(circuit, conditions={"sham": "sham", "intact": "intact"}, recording=["a"])
     assert list(ds.condition.values) == ["sham", "intact"]
     np.testing.assert_array_equal(ds.a.values[0], ds.a.values[1])

@@ -15,7 +15,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def run_example(name: str, out: Path, timeout: float = 240) -> str:
     """Run ``examples/<name>`` with ``--small`` in a subprocess; returns its stdout."""
-    from neurorat._jax_setup import DEFAULT_CACHE
+    from neurorat.runtime.cache import DEFAULT_CACHE
 
     # The examples are programs of their own: the variable opts them into the cache.
     env = {**os.environ, "MPLBACKEND": "Agg", "TF_CPP_MIN_LOG_LEVEL": "3"}

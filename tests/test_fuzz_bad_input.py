@@ -17,9 +17,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import neurorat as nr
-from neurorat._seeds import MAX_SEED, SeedError, check_seed, parse_seeds
-from neurorat.circuits import basal_ganglia, resolve_lesion
+from neurorat._core.seeds import MAX_SEED, SeedError, check_seed, parse_seeds
+from neurorat.circuits import resolve_lesion
 from neurorat.cli import main
+from neurorat.models.gpr import basal_ganglia
 
 CHANNELS = 3
 DT = 0.001
@@ -132,7 +133,7 @@ ARRAYS = st.one_of(
 @given(value=ARRAYS, duration=st.one_of(st.none(), st.sampled_from([0.0, -1.0, 0.01, math.nan])))
 def test_input_arrays_are_refused_clearly_or_run(circuit, value, duration):
     try:
-        ds = nr.simulate(circuit, {"salience": value}, DT, duration=duration, record=["gpi"])
+        ds = nr.simulate(circuit, {"salience": value}, DT, duration=duration, recording=["gpi"])
     except ValueError as error:
         assert _one_line(str(error)), str(error)
         return
@@ -186,7 +187,7 @@ FLOAT_TEXT = st.one_of(
 @pytest.fixture
 def no_computation(monkeypatch):
     """Record the arguments of the selection experiment instead of running it."""
-    import neurorat.experiments.selection as selection
+    import neurorat.experiments.selection.experiment as selection
 
     calls = []
 

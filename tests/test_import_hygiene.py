@@ -24,7 +24,7 @@ env_module = nr.environments
 import jax
 after_import["cache_dir"] = jax.config.jax_compilation_cache_dir
 after_import["plus_maze"] = env_module.PlusMaze.__name__
-import neurorat.experiments.selection  # imports the simulation module before nr.simulate
+import neurorat.experiments.selection.experiment  # imports the simulation module before nr.simulate
 after_import["simulate_callable"] = callable(nr.simulate)
 print("RESULT" + json.dumps(after_import))
 """

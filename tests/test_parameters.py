@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import neurorat.experiments.plus_maze as plus_maze
+import neurorat.experiments.plus_maze.experiment as plus_maze
 import neurorat.studies.protocols as protocols
-from neurorat.agent import amygdala, hippocampus, motor, parahippocampus, sensory
-from neurorat.agent.brain import MODULES, BrainConfig, brain_parameters, check_condition
 from neurorat.cli import main
 from neurorat.lesion import Lesion, LesionError
+from neurorat.models.rat import amygdala, hippocampus, motor, parahippocampus, sensory
+from neurorat.models.rat.brain import MODULES, BrainConfig, brain_parameters, check_condition
 from neurorat.parameters import (
     ParameterError,
     ParameterSpace,
@@ -244,7 +244,7 @@ def test_the_docs_table_is_generated_from_the_declarations():
     assert found, "docs/brain.md lost its parameter table markers"
     assert found.group(1) == brain_parameters().table(), (
         "docs/brain.md's parameter table differs from the declarations: regenerate it from "
-        "neurorat.agent.brain.brain_parameters().table()"
+        "neurorat.models.rat.brain.brain_parameters().table()"
     )
 
 
@@ -319,8 +319,8 @@ def test_the_help_says_which_parameters_a_study_refuses():
 
 def test_an_included_circuit_may_keep_its_own_parameters():
     from neurorat.circuits import Circuit, compile_circuit, resolve_lesion
-    from neurorat.circuits.basal_ganglia import basal_ganglia
     from neurorat.circuits.resolution import parameter_names
+    from neurorat.models.gpr import basal_ganglia
 
     def two(share):
         c = Circuit("two loops")

@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from neurorat.analysis import rate_map  # noqa: E402
 from neurorat.environments.maze import wall_segments  # noqa: E402
-from neurorat.experiments.plus_maze import (  # noqa: E402
+from neurorat.experiments.plus_maze.experiment import (  # noqa: E402
     PlusMazeExperiment,
     PlusMazeProtocol,
     maze_for_brain,
@@ -37,11 +37,11 @@ def main(seed, steps, neurons, cells, recording, out) -> None:
     parameters = {"brain.neurons": "lif", "brain.neurons_per_channel": neurons}
     exp = PlusMazeExperiment("kinematic", protocol, parameters=parameters)
     t0 = time.perf_counter()
-    ds = exp.run(seed, full=True)
+    ds = exp.run(seed)
     print(f"seed {seed}: {protocol.total} control steps in {time.perf_counter() - t0:.0f} s "
           f"(load {os.getloadavg()[0]:.1f})")  # fmt: skip
     if recording:
-        from neurorat.recording import save
+        from neurorat.recordings.netcdf import save
 
         save(ds, recording)
     recruited = np.flatnonzero(ds.place_recruited_at.values >= 0)

@@ -8,15 +8,16 @@ from __future__ import annotations
 
 import argparse
 
-from neurorat._seeds import parse_seeds
-from neurorat.constants import STAGES
-from neurorat.experiments.plus_maze import PlusMazeExperiment
-from neurorat.experiments.plus_maze_metrics import selection_sensitivity
+from neurorat._core.seeds import parse_seeds
+from neurorat.environments.constants import STAGES
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
+from neurorat.experiments.plus_maze.metrics import selection_sensitivity
+from neurorat.runtime.recording import Recording
 
 
 def main(seeds) -> str:
     exp = PlusMazeExperiment("kinematic")
-    ds = exp.run_batch(list(seeds), ["sham"], full=True).isel(condition=0)
+    ds = exp.run_batch(list(seeds), ["sham"], recording=Recording()).isel(condition=0)
     rest_dorsal, rest_ventral = (exp.brain.params().rest_dorsal, exp.brain.params().rest_ventral)
     table = selection_sensitivity(ds, rest_dorsal, rest_ventral)
     lines = [

@@ -19,8 +19,8 @@ import time
 
 from scipy.stats import binomtest
 
-from neurorat.experiments.plus_maze import PlusMazeExperiment
-from neurorat.experiments.plus_maze_metrics import is_descending, plus_maze_metrics
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
+from neurorat.experiments.plus_maze.metrics import is_descending, plus_maze_metrics
 
 
 def first_recall(ds, seeds) -> dict:

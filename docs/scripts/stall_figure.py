@@ -12,19 +12,22 @@ import argparse
 
 import matplotlib
 
+from neurorat.runtime.recording import Recording
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from neurorat.constants import RECALL, MotorMode  # noqa: E402
-from neurorat.experiments.plus_maze import PlusMazeExperiment  # noqa: E402
-from neurorat.experiments.plus_maze_metrics import reward_order, stall, trials  # noqa: E402
-from neurorat.experiments.plus_maze_plots import plot_trajectory  # noqa: E402
+from neurorat.environments.constants import RECALL  # noqa: E402
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment  # noqa: E402
+from neurorat.experiments.plus_maze.metrics import reward_order, stall, trials  # noqa: E402
+from neurorat.experiments.plus_maze.plots import plot_trajectory  # noqa: E402
+from neurorat.models.rat.modes import MotorMode  # noqa: E402
 
 
 def main(seed: int, out: str) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(10, 8), gridspec_kw={"height_ratios": [3, 1]})
     exp = PlusMazeExperiment("kinematic")
-    ds = exp.run(seed, full=False)
+    ds = exp.run(seed, recording=Recording(variables="metrics"))
     for column, title in enumerate((f"seed {seed}, recall", "the junction, zoomed")):
         s = stall(ds)
         orders = [reward_order(ds, t) for t in trials(ds, RECALL)]

@@ -10,12 +10,12 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import xarray as xr
 
-from neurorat._names import nearest
+from neurorat._core.names import nearest
 
 
 def closest(name: str, candidates: Iterable[str]) -> str:
     """Return a ``" (did you mean 'x'?)"`` hint, or ``""`` when nothing is close (the nearest
-    name by :func:`neurorat._names.nearest`)."""
+    name by :func:`neurorat._core.names.nearest`)."""
     match = nearest(str(name), [str(c) for c in candidates])
     return f" (did you mean {match!r}?)" if match else ""
 

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.stats
 import xarray as xr
 
-from neurorat._atomic import atomic_path
+from neurorat._core.atomic import atomic_path
 
 from ._validation import closest
 

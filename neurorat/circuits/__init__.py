@@ -1,4 +1,5 @@
-"""Circuits: graphs of named populations and projections, and the brain areas built from them.
+"""Circuits: graphs of named populations and projections (the framework; the content built
+from them is in :mod:`neurorat.models`).
 
 * :class:`Circuit` builds, step by step, a :class:`CircuitDescription`: an immutable, hashable
   value (inspect it, draw it, write it as JSON);
@@ -18,7 +19,6 @@ from neurorat.circuits.compiler import (
     lesion_gains,
 )
 from neurorat.circuits.description import CircuitDescription, as_description
-from neurorat.circuits.errors import CircuitError
 from neurorat.circuits.plasticity import (
     Hebbian,
     Imprint,
@@ -31,6 +31,7 @@ from neurorat.circuits.projection import PATTERNS, TRANSFERS, Projection
 from neurorat.circuits.resolution import ResolvedLesion, resolve_lesion
 from neurorat.circuits.serialisation import register_type
 from neurorat.circuits.specs import Inclusion, InputSpec, ParameterSpec, PopulationSpec
+from neurorat.errors import CircuitError
 
 __all__ = [
     "PATTERNS",
@@ -58,27 +59,4 @@ __all__ = [
     "lesion_gains",
     "register_type",
     "resolve_lesion",
-]
-
-from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia  # noqa: E402
-from neurorat.circuits.selection import (  # noqa: E402
-    clean_selection,
-    closely_fought,
-    disinhibited,
-    efficiency,
-    resting_level,
-    selected,
-)
-from neurorat.circuits.spiking_basal_ganglia import spiking_circuit  # noqa: E402
-
-__all__ += [
-    "VARIANTS",
-    "basal_ganglia",
-    "clean_selection",
-    "closely_fought",
-    "disinhibited",
-    "efficiency",
-    "resting_level",
-    "selected",
-    "spiking_circuit",
 ]

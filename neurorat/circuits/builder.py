@@ -5,7 +5,7 @@ each validated at once, then :meth:`Circuit.build` the frozen
 The builder is mutable on purpose: ``c.add_input(...)`` on a line of its own must not be lost
 (a builder returning new values would silently drop an unchained call). Every function that runs
 or draws a circuit accepts the builder as well as the description and builds it first; the brain
-areas (:func:`~neurorat.circuits.basal_ganglia`, the rat's brain) return descriptions.
+areas (:func:`~neurorat.models.gpr`, the rat's brain) return descriptions.
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from neurorat._names import unknown_name_message
+from neurorat._core.names import unknown_name_message
 from neurorat.circuits.description import CircuitDescription, as_description
-from neurorat.circuits.errors import CircuitError
 from neurorat.circuits.projection import PATTERNS, TRANSFERS, Projection, full_matrix
 from neurorat.circuits.specs import (
     Inclusion,
@@ -29,6 +28,7 @@ from neurorat.circuits.specs import (
     check_parameter,
     check_size,
 )
+from neurorat.errors import CircuitError
 
 
 class Circuit:

@@ -4,8 +4,8 @@
 ``(params, state, inputs) -> (state, outputs)``, the parameters pytree (:meth:`~CompiledCircuit.
 params`, with a lesion resolved into its gain table) and the initial state
 (:meth:`~CompiledCircuit.initial_state`). The compiled form is cached here, keyed on the
-(hashable) description and ``dt``, never inside the description; so are the jitted runners
-that :func:`~neurorat.simulate` scans with.
+(hashable) description and ``dt``, never inside the description. Running it is the runtime's
+job (:func:`neurorat.simulate`, :mod:`neurorat.runtime`).
 
 One step, in order: every input and population output is read (times its lesion gain); every
 projection adds its contribution to its target's drive (its gain and parameter modulation
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import functools
 import math
 from collections.abc import Mapping
 
@@ -28,12 +27,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurorat._kernels import loop_runner
-from neurorat._names import unknown_name_message
-from neurorat._pytree import pytree_dataclass
+from neurorat._core.modules import pytree_dataclass
+from neurorat._core.names import unknown_name_message
 from neurorat.circuits.description import CircuitDescription, as_description, learning_target
-from neurorat.circuits.errors import CircuitError
 from neurorat.circuits.projection import gaussian_match, project
+from neurorat.errors import CircuitError
 
 CACHE_SIZE = 64
 """How many compiled circuits (description, dt) the compiler keeps."""
@@ -92,7 +90,6 @@ class CompiledCircuit:
     step: object
     targets: tuple[str, ...]
     index: Mapping[str, int]
-    _runners: dict = dataclasses.field(default_factory=dict, repr=False)
 
     def params(self, lesion=None, *, entries: int | None = None, **parameters) -> CircuitParams:
         """The :class:`CircuitParams` pytree: the description's values, a ``lesion`` (any
@@ -140,71 +137,6 @@ class CompiledCircuit:
             weights=weights,
             traces={name: rules[name].initial_trace(w) for name, w in weights.items()},
         )
-
-    def runner(self, record: tuple[str, ...], batched_inputs: bool, batched_seeds: bool,
-               batched_conditions: bool):  # fmt: skip
-        """The jitted scan ``(params, state, inputs) -> (state, recorded outputs)`` over a
-        chunk of steps, vmapped over the batch axes asked for (inputs, seeds, conditions; the
-        recorded outputs keep time first, ``(time, condition?, seed?, batch?, units)``, as the
-        scan stacks them, which spares a transpose of the whole recording);
-        cached here, so repeated simulations reuse it. A small run (a few circuits without
-        plastic projections) is compiled into one CPU kernel (:mod:`neurorat._kernels`), which
-        removes the per-step cost of XLA's CPU runtime; the results are the same. The lesion
-        gains are computed where they can change (:func:`gains_at`): every step for a gain
-        table with time windows, once per chunk for one without (the gains and the weights they
-        scale are then constants of the loop), never for an intact circuit; the results are
-        the same bit for bit (``tests/circuits/test_runner_gains.py``). Each way is one
-        program, compiled when first used."""
-        key = (tuple(record), batched_inputs, batched_seeds, batched_conditions)
-        if key not in self._runners:
-            step, dt = self.step, self.dt
-
-            def run_chunk(p, state, x, gains_at):
-                # a gain table without time windows gives the same gains at every step:
-                # computed once here, they and the weights they scale leave the loop; an
-                # intact circuit's gains are the constant 1, which XLA multiplies away
-                # (x * 1.0 is x exactly)
-                if gains_at == "step":
-                    gains = None
-                elif gains_at == "chunk":
-                    gains = lesion_gains(p.lesion_table, (state.step + 1).astype(jnp.float32) * dt)
-                else:
-                    gains = jnp.ones(p.lesion_table.shape[-3], jnp.float32)
-
-                def body(s, xt):
-                    xt = {k: v for k, v in xt.items() if k != "_step"}
-                    s, out = step(p, s, xt, gains)
-                    return s, {k: out[k] for k in record}
-
-                return jax.lax.scan(body, state, x)
-
-            def batched(gains_at):
-                fn = functools.partial(run_chunk, gains_at=gains_at)
-                out = (0, 1)  # state: batch first; records: after time
-                if batched_inputs:
-                    fn = jax.vmap(fn, in_axes=(None, 0, 0), out_axes=out)
-                if batched_seeds:
-                    fn = jax.vmap(fn, in_axes=(None, 0, None), out_axes=out)
-                if batched_conditions:
-                    fn = jax.vmap(fn, in_axes=(0, 0, None), out_axes=out)
-                return fn
-
-            programs = {where: batched(where) for where in GAINS_AT}
-            exact = not self.description.plastic  # a rule's update may differ in the last bit
-            jitted = loop_runner(
-                lambda p, s, x, gains_at: programs[gains_at](p, s, x),
-                carry_argument=1,
-                allowed=exact,
-                static_argnames=("gains_at",),
-            )
-
-            def run(p, state, x):
-                return jitted(p, state, x, gains_at=gains_at(p.lesion_table))
-
-            run.default, run.small = jitted.default, jitted.small
-            run._cache_size = jitted._cache_size
-            self._runners[key] = run
-        return self._runners[key]
 
 
 _CACHE: collections.OrderedDict = collections.OrderedDict()

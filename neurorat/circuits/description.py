@@ -16,10 +16,10 @@ import functools
 
 import numpy as np
 
-from neurorat._names import unknown_name_message
-from neurorat.circuits.errors import CircuitError
+from neurorat._core.names import unknown_name_message
 from neurorat.circuits.projection import Projection
 from neurorat.circuits.specs import Inclusion, InputSpec, ParameterSpec, PopulationSpec
+from neurorat.errors import CircuitError
 
 
 def learning_target(projection: str) -> str:

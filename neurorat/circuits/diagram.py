@@ -204,7 +204,7 @@ def plot_circuit(
     from matplotlib.patches import Circle, FancyBboxPatch, Rectangle
 
     if layout not in LAYOUTS:
-        from neurorat._names import unknown_name_message
+        from neurorat._core.names import unknown_name_message
 
         raise ValueError(unknown_name_message("layout", layout, LAYOUTS))
     circuit = as_description(circuit)

@@ -25,7 +25,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from neurorat._names import unknown_name_message
+from neurorat._core.names import unknown_name_message
 from neurorat.circuits.description import CircuitDescription, as_description, learning_target
 from neurorat.lesion import (
     Lesion,

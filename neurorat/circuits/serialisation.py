@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from neurorat._names import unknown_name_message
-from neurorat.circuits.errors import CircuitError
+from neurorat._core.names import unknown_name_message
+from neurorat.errors import CircuitError
 
 FORMAT = "neurorat.circuit/1"
 """The format tag of the JSON text."""

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from neurorat.circuits.errors import CircuitError
+from neurorat.errors import CircuitError
 
 
 @dataclasses.dataclass(frozen=True)

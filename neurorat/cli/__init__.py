@@ -13,7 +13,7 @@ import os
 import click
 
 # XLA logs a spurious C++ error for every program loaded from the compilation cache on some CPUs
-# (see neurorat._jax_setup). The command line owns its process: quiet XLA's C++ log before any
+# (see neurorat.runtime.cache). The command line owns its process: quiet XLA's C++ log before any
 # command imports JAX, unless the user chose a level.
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
@@ -51,7 +51,7 @@ class LazyGroup(click.Group):
         try:
             return super().resolve_command(ctx, args)
         except click.exceptions.NoSuchCommand:
-            from neurorat._names import unknown_name_message
+            from neurorat._core.names import unknown_name_message
 
             ctx.fail(unknown_name_message("command", args[0], self.list_commands(ctx)))
 
@@ -59,7 +59,7 @@ class LazyGroup(click.Group):
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt as error:  # a command without its own handling, or its imports
-            from neurorat._interrupt import exit_code
+            from neurorat.runtime.interrupt import exit_code
 
             click.echo("\ninterrupted: no file was left half-written", err=True)
             ctx.exit(exit_code(error))
@@ -73,7 +73,7 @@ class LazyGroup(click.Group):
 @click.version_option(package_name="neurorat", help="Show the version and exit.")
 def main():
     """neurorat: brain circuits in JAX, a simulated rat in the plus maze, and lesion studies."""
-    from neurorat._cores import cores
+    from neurorat.runtime.cores import cores
 
     try:  # the environment is input too: refuse a bad value before any command starts
         cores()

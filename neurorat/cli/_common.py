@@ -14,7 +14,7 @@ import math
 
 import click
 
-from neurorat._seeds import MAX_SEED, SeedError, check_seed
+from neurorat._core.seeds import MAX_SEED, SeedError, check_seed
 from neurorat.lesion import Lesion, LesionError, check_windows
 
 
@@ -86,10 +86,10 @@ SEED = Seed()
 
 @contextlib.contextmanager
 def interruptible(kept):
-    """Run the block with :func:`neurorat._interrupt.handling`; on SIGINT or SIGTERM (or
+    """Run the block with :func:`neurorat.runtime.interrupt.handling`; on SIGINT or SIGTERM (or
     Ctrl-C) print ``interrupted: <kept()>`` to stderr and exit 130 or 143, no traceback.
     ``kept`` is a function returning what the interrupted command leaves on disk."""
-    from neurorat import _interrupt
+    from neurorat.runtime import interrupt as _interrupt
 
     try:
         with _interrupt.handling():
@@ -110,7 +110,7 @@ def kept_files(out, written) -> str:
 
 def jax_setup() -> None:
     """Switch on JAX's persistent compilation cache (a second run skips most compiling)."""
-    from neurorat._jax_setup import enable_compilation_cache
+    from neurorat.runtime.cache import enable_compilation_cache
 
     try:
         enable_compilation_cache()

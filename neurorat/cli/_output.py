@@ -54,7 +54,7 @@ def prepare_output(out, command: str, options: dict | None = None, *, param_hint
         )
     record = {"format": FORMAT, "command": command, "options": _jsonable(options or {})}
     from neurorat import __version__
-    from neurorat.recording import write_json
+    from neurorat.recordings.netcdf import write_json
 
     record["neurorat_version"] = __version__
     try:

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import click
 
-from neurorat.circuits.basal_ganglia import VARIANTS
 from neurorat.cli._common import parse_lesions
 from neurorat.cli._output import check_output_file
 from neurorat.cli.selection import neuron_options, spiking_options
+from neurorat.models.gpr import VARIANTS
 
 CIRCUITS = ("rat", "basal-ganglia")
 FORMATS = (".png", ".svg", ".pdf")
@@ -24,14 +24,14 @@ FORMATS = (".png", ".svg", ".pdf")
 
 
 def build_circuit(name: str, variant: str = "gpr2001", channels: int = 6, **neurons):
-    """The circuit the command draws: ``"rat"`` (the brain of :mod:`neurorat.agent`) or
-    ``"basal-ganglia"`` (:func:`~neurorat.circuits.basal_ganglia`, with the ``neurons``
+    """The circuit the command draws: ``"rat"`` (the brain of :mod:`neurorat.models.rat`) or
+    ``"basal-ganglia"`` (:func:`~neurorat.models.gpr`, with the ``neurons``
     options: ``neurons="lif"``, ``neurons_per_channel``, ``seed``)."""
     if name == "rat":
-        from neurorat.agent.brain import BrainConfig, brain_circuit
+        from neurorat.models.rat.brain import BrainConfig, brain_circuit
 
         return brain_circuit(BrainConfig(variant=variant))
-    from neurorat.circuits.basal_ganglia import basal_ganglia
+    from neurorat.models.gpr import basal_ganglia
 
     return basal_ganglia(channels, variant=variant, **neurons)
 
@@ -119,7 +119,7 @@ def describe(ctx, circuit_name, variant, channels, lesions, out, fmt, neurons,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from neurorat._atomic import atomic_path
+    from neurorat._core.atomic import atomic_path
 
     fig, _ = circuit.plot(lesion=None if lesion.is_sham else lesion)
     try:

@@ -32,7 +32,7 @@ FORMATS = ("nwb",)
 def export(recording, fmt, out, condition, seed):
     """Export a recording (from `neurorat run`, `neurorat selection`, `neurorat.simulate`, or a
     study run with --record) to NWB: one file per condition x seed."""
-    from neurorat._names import unknown_name_message
+    from neurorat._core.names import unknown_name_message
 
     if fmt.lower() not in FORMATS:
         raise click.BadParameter(
@@ -44,7 +44,7 @@ def export(recording, fmt, out, condition, seed):
         nwb._pynwb()
     except ImportError as error:
         raise click.ClickException(str(error)) from None
-    from neurorat.recording import load
+    from neurorat.recordings.netcdf import load
 
     try:
         ds = load(recording)

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import click
 
-from neurorat._atomic import atomic_path
-from neurorat.constants import DEFAULT_PHYSICS, PHYSICS, STAGES
+from neurorat._core.atomic import atomic_path
+from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS, STAGES
 
 KEY_PANELS_PER_ROW = 3
 MAX_HOURS = 24
@@ -25,7 +25,7 @@ MAX_HOURS = 24
 
 
 def _parse_seeds(ctx, param, value):
-    from neurorat._seeds import SeedError, parse_seeds
+    from neurorat._core.seeds import SeedError, parse_seeds
 
     if value is None:
         return None
@@ -131,7 +131,7 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
     disk than there is (or more than 24 h without --yes) is a usage error (exit 2). A
     SIGINT or SIGTERM stops it at the next chunk of the batch in flight (exit 130 or 143); the
     finished batches are kept."""
-    from neurorat import _interrupt
+    from neurorat.runtime import interrupt as _interrupt
     from neurorat.studies import store
 
     with _interrupt.handling():
@@ -231,7 +231,10 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
     click.echo(plan.describe())
     jax_setup()
     try:
-        return run_study(plan, progress=not quiet, scheduler=client), plan
+        from neurorat.runtime.progress import NoProgressMeter, TqdmProgressMeter
+
+        meter = NoProgressMeter() if quiet else TqdmProgressMeter()
+        return run_study(plan, meter=meter, scheduler=client), plan
     except StudyError as error:
         raise click.UsageError(str(error), ctx=ctx) from None
 

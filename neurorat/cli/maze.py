@@ -8,7 +8,7 @@ import click
 
 from neurorat.cli._common import SEED, jax_setup
 from neurorat.cli._output import prepare_output
-from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
+from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS
 
 
 @click.command("maze")
@@ -47,7 +47,7 @@ def maze(ctx, out_dir: Path, physics: str, steps: int, seed: int) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from neurorat._atomic import atomic_path
+    from neurorat._core.atomic import atomic_path
     from neurorat.environments import PlusMaze, tour
     from neurorat.environments.plot import plot_maze
 

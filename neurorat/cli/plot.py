@@ -34,7 +34,7 @@ from pathlib import Path
 
 import click
 
-from neurorat._atomic import atomic_path
+from neurorat._core.atomic import atomic_path
 from neurorat.cli._common import Finite
 from neurorat.cli._output import check_output_file
 
@@ -94,7 +94,7 @@ def plot(ctx, recording, kind, population, event, window, bin_size, time_range, 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from neurorat.recording import load
+    from neurorat.recordings.netcdf import load
 
     out = check_output_file(out, FORMATS)
     try:
@@ -156,7 +156,7 @@ def _one_run(ds, condition, seed):
             elif labels is not None and value in labels:
                 ds = ds.isel({dim: labels.index(value)})
             else:
-                from neurorat._names import unknown_name_message
+                from neurorat._core.names import unknown_name_message
 
                 raise click.BadParameter(
                     unknown_name_message(dim, str(value), [str(v) for v in labels or []]),
@@ -174,7 +174,7 @@ def _timed(ds):
 def _resolve(ds, name, default, what="population", among=None):
     """A variable name: ``name`` exactly, or as the suffix of one (``gpi`` -> ``ventral.gpi``
     when unique), else a usage error naming the nearest valid name."""
-    from neurorat._names import unknown_name_message
+    from neurorat._core.names import unknown_name_message
 
     valid = among if among is not None else _timed(ds)
     if name is None:
@@ -236,7 +236,7 @@ def _maze_walls():
         import numpy as np
 
         from neurorat.environments.maze import wall_segments
-        from neurorat.experiments.plus_maze import maze_for_brain
+        from neurorat.experiments.plus_maze.experiment import maze_for_brain
 
         return [np.array([a, b], float)[:, :2] for a, b in wall_segments(maze_for_brain())]
     except Exception:  # an outline is decoration; never fail the plot for it
@@ -281,7 +281,7 @@ def _aligned_raster(ds, name, event, window, channel):
     """The spikes of one channel's pool around each event: one group of rows per event."""
     import numpy as np
 
-    from neurorat._names import unknown_name_message
+    from neurorat._core.names import unknown_name_message
     from neurorat.analysis import events_from_mask, peth
     from neurorat.plots import raster
 
@@ -343,7 +343,7 @@ def _event_mask(ds, event):
         prev = np.vstack([lit[:1], lit[:-1]])
         mask = (prev & ~lit).any(axis=1) if event == "light-off" else (~prev & lit).any(axis=1)
     elif event == "arm-entry":
-        from neurorat.experiments.plus_maze import maze_for_brain
+        from neurorat.experiments.plus_maze.experiment import maze_for_brain
 
         half = maze_for_brain().arm_width / 2  # the centre square where the arms cross
         inside = (np.abs(ds.x.values) < half) & (np.abs(ds.y.values) < half)
@@ -414,7 +414,7 @@ def _selection(ds, population, **_):
                 mask[:, k] = values[:, labels.index(label)]
         selected = xr.DataArray(mask, dims=("time", channel), coords={"time": gpi.time.values})
     elif "phase" in gpi.coords:
-        from neurorat.circuits.selection import selected as hard_selected
+        from neurorat.analysis.selection import selected as hard_selected
 
         winner = hard_selected(gpi.rename({channel: "channel"}) if channel != "channel" else gpi)
         labels = list(gpi[channel].values)

@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from neurorat.cli.lesion import MAX_HOURS, _parse_seeds
-from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
+from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS
 
 DEFAULT_OUT = "out/replication-{physics}"
 """The default --out: one folder per physics."""
@@ -95,7 +95,7 @@ def replicate(ctx, physics, seeds, out, sham_only, batch_size, yes, steps_per_st
 
 def _conditions(steps_per_stage: int | None, sham_only: bool) -> list[str]:
     """The study's conditions as ``name:spec`` strings, for the protocol's stage lengths."""
-    from neurorat.experiments.plus_maze import PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol
     from neurorat.studies.replication import replication_conditions
 
     protocol = PlusMazeProtocol()
@@ -109,8 +109,8 @@ def _conditions(steps_per_stage: int | None, sham_only: bool) -> list[str]:
 
 def _write_table(ds, out: Path, resamples: int) -> list[Path]:
     """replication.md and replication.json, atomically; the table printed."""
-    from neurorat._atomic import atomic_path
-    from neurorat.recording import write_json
+    from neurorat._core.atomic import atomic_path
+    from neurorat.recordings.netcdf import write_json
     from neurorat.studies.replication import (
         format_replication,
         replication_dict,

@@ -9,7 +9,7 @@ import click
 
 from neurorat.cli._common import SEED, interruptible, jax_setup, kept_files, parse_lesions
 from neurorat.cli._output import prepare_output
-from neurorat.constants import DEFAULT_PHYSICS, PHYSICS, PRETRAINING, RECALL
+from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS, PRETRAINING, RECALL
 
 PROTOCOLS = ("plus-maze", "plus_maze")
 """``plus_maze`` is accepted as an alias of ``plus-maze`` (as ``neurorat lesion --protocol``)."""
@@ -66,7 +66,7 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
     recording.nc, metrics.json and the figures into OUT."""
     written = []
     with interruptible(lambda: kept_files(out, written)):
-        from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+        from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 
         protocol_ = PlusMazeProtocol()
         if steps_per_stage is not None:
@@ -75,9 +75,9 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
         lesion = _lesion(lesions, parameters, protocol_.total)
         prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         jax_setup()
-        from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
-        from neurorat.experiments.plus_maze_plots import save_figures
-        from neurorat.recording import write_json
+        from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
+        from neurorat.experiments.plus_maze.plots import save_figures
+        from neurorat.recordings.netcdf import write_json
 
         experiment = PlusMazeExperiment(physics, protocol=protocol_, parameters=parameters)
         total = experiment.protocol.total
@@ -100,7 +100,7 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
 
 def _parameters(settings) -> dict:
     """The ``--set`` options as checked parameter settings (a usage error names the bad one)."""
-    from neurorat.agent.brain import brain_parameters
+    from neurorat.models.rat.brain import brain_parameters
     from neurorat.parameters import ParameterError
 
     try:
@@ -112,10 +112,10 @@ def _parameters(settings) -> dict:
 def _lesion(specs, parameters: dict, steps: int):
     """The ``--lesion`` options combined and checked against the brain built with the ``--set``
     ``parameters`` (names, parameter terms, windows); a parameter set by both is refused. The
-    condition is resolved here, once (a :class:`~neurorat.agent.brain.BrainCondition`), and
+    condition is resolved here, once (a :class:`~neurorat.models.rat.brain.BrainCondition`), and
     the run uses it as it is."""
-    from neurorat.agent.brain import BrainConfig, brain_condition, configured
     from neurorat.lesion import LesionError
+    from neurorat.models.rat.brain import BrainConfig, brain_condition, configured
 
     config = configured(BrainConfig(), parameters)
     try:
@@ -136,11 +136,13 @@ def _simulate(experiment, seed, lesion, path):
     """The closed-loop run, its recording streamed to ``path`` chunk by chunk (the Dataset
     returned reads it lazily); a lesion the run refuses (a window outside it) is a usage
     error."""
-    from neurorat import _interrupt
     from neurorat.lesion import LesionError
+    from neurorat.runtime import interrupt as _interrupt
+    from neurorat.runtime.progress import TqdmProgressMeter
+    from neurorat.runtime.recording import Recording
 
     try:
-        ds = experiment.run(seed, lesion, full=True, progress=True, out=path)
+        ds = experiment.run(seed, lesion, recording=Recording(file=path), meter=TqdmProgressMeter())
     except LesionError as error:
         raise click.BadParameter(str(error), param_hint="'--lesion'") from None
     _interrupt.check()  # a signal swallowed inside XLA stops the command before it writes
@@ -149,7 +151,7 @@ def _simulate(experiment, seed, lesion, path):
 
 def _summary(m: dict) -> str:
     """The run's main read-outs beside the figures the paper reports (``PAPER``)."""
-    from neurorat.experiments.plus_maze_metrics import PAPER
+    from neurorat.experiments.plus_maze.metrics import PAPER
 
     clean, fought = m["clean_selection"], m["closely_fought"]
     paper_clean, paper_fought = PAPER["clean_selection"], PAPER["closely_fought"]

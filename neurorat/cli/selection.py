@@ -16,15 +16,15 @@ from pathlib import Path
 
 import click
 
-from neurorat.circuits.basal_ganglia import VARIANTS, basal_ganglia, check_variant
-from neurorat.circuits.spiking_basal_ganglia import (
+from neurorat.cli._common import SEED, Finite, interruptible, jax_setup, kept_files, parse_lesions
+from neurorat.cli._output import prepare_output
+from neurorat.models.gpr import VARIANTS, basal_ganglia, check_variant
+from neurorat.models.spiking_basal_ganglia import (
     MAX_NEURONS_PER_CHANNEL,
     NEURONS,
     NEURONS_PER_CHANNEL,
     SPIKING_DT,
 )
-from neurorat.cli._common import SEED, Finite, interruptible, jax_setup, kept_files, parse_lesions
-from neurorat.cli._output import prepare_output
 
 MAX_DT = 0.01
 """The largest time step (s): a quarter of the units' 40 ms time constant."""
@@ -138,7 +138,7 @@ def spiking_options(function):
 
 
 def neuron_options(ctx, neurons, per_channel, seed) -> dict:
-    """The :func:`~neurorat.circuits.basal_ganglia` options of :func:`spiking_options`
+    """The :func:`~neurorat.models.gpr` options of :func:`spiking_options`
     (``{}`` for rate units; a usage error if spiking options are given with them)."""
     if neurons == "rate":
         for name, value in (("--neurons-per-channel", per_channel), ("--tuning-seed", seed)):
@@ -167,7 +167,7 @@ def _save_figure(fig, path: Path) -> Path:
     """Write ``fig`` as a PNG atomically and close it."""
     import matplotlib.pyplot as plt
 
-    from neurorat._atomic import atomic_path
+    from neurorat._core.atomic import atomic_path
 
     try:
         with atomic_path(path) as tmp:
@@ -179,8 +179,8 @@ def _save_figure(fig, path: Path) -> Path:
 
 def _run(experiment, *args, **kwargs):
     """Simulate; a lesion the run refuses (a window outside it) is a usage error."""
-    from neurorat import _interrupt
     from neurorat.lesion import LesionError
+    from neurorat.runtime import interrupt as _interrupt
 
     try:
         result = experiment(*args, **kwargs)
@@ -212,7 +212,7 @@ def selection(ctx, variant, channels, dopamine, lesions, dt, out, neurons, neuro
         raise click.UsageError("--spikes is for --neurons lif", ctx=ctx)
     written = []
     with interruptible(lambda: kept_files(out, written)):
-        from neurorat.experiments import selection as experiments
+        from neurorat.experiments.selection import experiment as experiments
 
         steps = len(experiments.PHASES) * round(experiments.PHASE_DURATION / dt)
         circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions, dt,
@@ -220,7 +220,7 @@ def selection(ctx, variant, channels, dopamine, lesions, dt, out, neurons, neuro
                                               **spiking)  # fmt: skip
         for name in spike_trains:  # before anything is written
             if name not in circuit.populations:
-                from neurorat._names import unknown_name_message
+                from neurorat._core.names import unknown_name_message
 
                 message = unknown_name_message("population", name, circuit.populations)
                 raise click.BadParameter(message, param_hint="'--spikes'")
@@ -230,11 +230,11 @@ def selection(ctx, variant, channels, dopamine, lesions, dt, out, neurons, neuro
 
         matplotlib.use("Agg")
 
-        from neurorat.experiments.selection_plots import plot_selection
-        from neurorat.recording import save
+        from neurorat.experiments.selection.plots import plot_selection
+        from neurorat.recordings.netcdf import save
 
         if spiking:
-            from neurorat.experiments.spiking_selection import phase_means, spiking_experiment
+            from neurorat.experiments.selection.spiking import phase_means, spiking_experiment
 
             ds = _run(spiking_experiment, variant, lesion=lesion, dt=dt, circuit=circuit,
                       seed=spiking["seed"], spikes=spike_trains)  # fmt: skip
@@ -283,7 +283,7 @@ def selection_sweep(ctx, variant, channels, dopamine, lesions, dt, out, step, du
     over the last 200 ms of the hold and of the rest)."""
     spiking, dt = _neurons(ctx, neurons, neurons_per_channel, tuning_seed, dt)
     if spiking:
-        from neurorat.experiments.spiking_selection import WINDOW, spiking_sweep
+        from neurorat.experiments.selection.spiking import WINDOW, spiking_sweep
 
         if duration < 2 * WINDOW:
             raise click.BadParameter(
@@ -298,7 +298,7 @@ def selection_sweep(ctx, variant, channels, dopamine, lesions, dt, out, step, du
         )
     written = []
     with interruptible(lambda: kept_files(out, written)):
-        from neurorat.experiments import selection as experiments
+        from neurorat.experiments.selection import experiment as experiments
 
         steps = round(REST_DURATION / dt) + round(duration / dt)
         circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions, dt,
@@ -310,8 +310,8 @@ def selection_sweep(ctx, variant, channels, dopamine, lesions, dt, out, step, du
 
         matplotlib.use("Agg")
 
-        from neurorat.experiments.selection_plots import plot_sweep
-        from neurorat.recording import save
+        from neurorat.experiments.selection.plots import plot_sweep
+        from neurorat.recordings.netcdf import save
 
         if spiking:
             grid = _run(spiking_sweep, step, duration, variant, dopamine, lesion, dt=dt,

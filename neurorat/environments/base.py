@@ -17,7 +17,7 @@ from typing import Any
 
 import jax
 
-from neurorat._pytree import pytree_dataclass
+from neurorat._core.modules import pytree_dataclass
 
 
 @pytree_dataclass

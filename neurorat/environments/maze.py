@@ -31,7 +31,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from neurorat.constants import ARM_NAMES  # noqa: F401  (re-exported: the arms' compass names)
+from neurorat.environments.constants import ARM_NAMES  # noqa: F401  (re-exported: the arms' compass names)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,13 +23,13 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neurorat.constants import (  # noqa: F401  (PHYSICS, DEFAULT_REWARDS: re-exported)
+from neurorat.environments.base import Env, State
+from neurorat.environments.constants import (  # noqa: F401  (PHYSICS, DEFAULT_REWARDS: re-exported)
     DEFAULT_PHYSICS,
     DEFAULT_REWARDS,
     PHYSICS,
     check_physics,
 )
-from neurorat.environments.base import Env, State
 from neurorat.environments.kinematic import KinematicRat
 from neurorat.environments.maze import Maze
 from neurorat.environments.observation import observe
@@ -48,7 +48,7 @@ class PlusMaze(Env):
 
     Args:
         physics: ``"kinematic"`` (exact differential-drive kinematics with wall collision in
-            pure JAX; the default, :data:`~neurorat.constants.DEFAULT_PHYSICS`) or ``"brax"``
+            pure JAX; the default, :data:`~neurorat.environments.constants.DEFAULT_PHYSICS`) or ``"brax"``
             (MJCF model stepped by a Brax pipeline). Another name is a ``ValueError`` naming
             the nearest backend.
         maze: the geometry (`Maze`); physics, sensors and task all derive from it.

@@ -32,7 +32,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from neurorat._kernels import argsort
+from neurorat._core.sorting import argsort
 from neurorat.environments.geometry import ray_segment_hits, wrap_angle
 from neurorat.environments.maze import Maze, as_jax, panel_segments, wall_segments
 

@@ -27,7 +27,7 @@ per-unit parameters, lesions with a time window. neurorat has no plasticity to e
 
 The document holds the ODEs, not neurorat's discretisation (``method="zoh"`` or ``"euler"``).
 :func:`write_lems_selection_experiment` adds the standard five-phase salience schedule
-(:func:`neurorat.experiments.selection.standard_schedule`) as ``neuroratPulse`` inputs and writes
+(:func:`neurorat.experiments.selection.experiment.standard_schedule`) as ``neuroratPulse`` inputs and writes
 a LEMS simulation that pylems (a LEMS simulator written by others; it integrates by forward
 Euler) runs; :func:`run_lems` runs it and returns the recorded outputs. pylems cannot run
 NeuroML's continuous projections itself (it has no per-connection coupling), so that file is a
@@ -52,7 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
-from neurorat._atomic import atomic_path
+from neurorat._core.atomic import atomic_path
+from neurorat.errors import NeuroMLError
 
 DEFINITIONS_SUFFIX = ".lems.xml"
 """The definitions of ``bg.nml`` are written to ``bg.lems.xml`` (:func:`definitions_path`)."""
@@ -225,11 +226,6 @@ _OUTPUTS = {
 _ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
-class NeuroMLError(ValueError):
-    """The circuit (or the lesion applied at export) cannot be expressed in the NeuroML/LEMS
-    form written here; the message names the part and the reason."""
-
-
 def definitions_path(path) -> Path:
     """The LEMS definitions file written next to the NeuroML document ``path``
     (``bg.nml`` -> ``bg.lems.xml``)."""
@@ -270,7 +266,7 @@ def write_lems_simulation(
     population's sample at ``t`` is its output after ``t / dt`` steps (the sample neurorat labels
     ``t``); an input's sample at ``t`` is its value over the step from ``t`` (neurorat labels it by
     the step's end, ``t + dt``)."""
-    from neurorat._names import unknown_name_message
+    from neurorat._core.names import unknown_name_message
     from neurorat.circuits.compiler import check_dt
 
     dt = check_dt(dt)
@@ -316,14 +312,14 @@ def write_lems_selection_experiment(
     circuit, folder, *, lesion=None, dt: float = 0.001, phase_duration: float | None = None
 ) -> Path:
     """Write the standard five-phase selection experiment
-    (:func:`~neurorat.experiments.selection.standard_experiment`: the salience schedule of
-    :func:`~neurorat.experiments.selection.standard_schedule`, 1 s phases by default) for
+    (:func:`~neurorat.experiments.selection.experiment.standard_experiment`: the salience schedule of
+    :func:`~neurorat.experiments.selection.experiment.standard_schedule`, 1 s phases by default) for
     ``circuit`` (a basal ganglia with input ``salience``) into ``folder`` with
     :func:`write_lems_simulation`; returns ``folder/LEMS_selection.xml``."""
-    from neurorat.experiments.selection import PHASE_DURATION, standard_schedule
+    from neurorat.experiments.selection.experiment import PHASE_DURATION, standard_schedule
 
     if "salience" not in circuit.inputs:
-        from neurorat._names import unknown_name_message
+        from neurorat._core.names import unknown_name_message
 
         raise NeuroMLError(
             "the selection experiment drives the input 'salience'; "

@@ -36,7 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from neurorat._atomic import atomic_path
+from neurorat._core.atomic import atomic_path
+from neurorat.errors import NIRError
 
 NOT_EXPRESSED = (
     "refractory period (NIR's LIF has none; neurorat holds v at reset for `refractory` s)",
@@ -47,10 +48,6 @@ NOT_EXPRESSED = (
     "the channel structure (pools are flat neuron vectors; see metadata 'neurorat')",
 )
 """What a neurorat spiking circuit holds that the NIR graph does not."""
-
-
-class NIRError(ValueError):
-    """The circuit (or the lesion applied at export) cannot be written as a NIR graph."""
 
 
 def to_nir(circuit, path, *, lesion=None) -> Path:
@@ -141,7 +138,7 @@ def neuron_weights(circuit, projection: str, *, lesion=None) -> np.ndarray:
     and lesion gains applied, ``D_s`` the source pools' decoders."""
     d, gains, values = _checked(circuit, lesion)
     if projection not in d.projections:
-        from neurorat._names import unknown_name_message
+        from neurorat._core.names import unknown_name_message
 
         raise NIRError(unknown_name_message("projection", projection, d.projections))
     return _neuron_weights(d, d.projections[projection], gains, values)

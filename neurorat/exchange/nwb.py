@@ -39,8 +39,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from neurorat._atomic import atomic_path
-from neurorat.experiments.plus_maze_records import RECORDING as PLUS_MAZE_RECORDING
+from neurorat._core.atomic import atomic_path
+from neurorat.errors import ExportError
+from neurorat.experiments.plus_maze.records import RECORDING as PLUS_MAZE_RECORDING
 
 PREFIX = "rec_"
 RATE_UNIT = "dimensionless rate"
@@ -56,10 +57,6 @@ HEADING_FRAME = "maze frame: radians counter-clockwise from +x (east), in (-pi, 
 #: unit and description of the plus-maze variables that are not circuit populations, from their
 #: declaration (a recording's own ``units`` / ``long_name`` attrs come first).
 TASK_VARIABLES = {v.name: (v.units, v.meaning) for v in PLUS_MAZE_RECORDING.variables}
-
-
-class ExportError(ValueError):
-    """The Dataset cannot be exported (not a neurorat recording, or a bad selection)."""
 
 
 def _pynwb():
@@ -141,7 +138,7 @@ def runs(ds: xr.Dataset, *, condition=None, seed=None) -> list[dict]:
         if value is not None:
             valid = list(dict.fromkeys(str(run[key]) for run in out))
             if str(value) not in valid:
-                from neurorat._names import unknown_name_message
+                from neurorat._core.names import unknown_name_message
 
                 raise ExportError(unknown_name_message(key, str(value), valid))
             out = [run for run in out if str(run[key]) == str(value)]
@@ -277,13 +274,13 @@ def circuit_structure(attrs: dict) -> dict:
     if brain is None and attrs.get("study_protocol") == "plus_maze":
         brain = params.get("brain")
     if isinstance(brain, dict):
-        from neurorat.agent.brain import BrainConfig, brain_circuit
+        from neurorat.models.rat.brain import BrainConfig, brain_circuit
 
         # A plus-maze recording holds the task's variables, not the circuit's inputs (its
         # ``reward`` is the task's, not the brain's input of that name).
         return brain_circuit(BrainConfig(**brain)).to_dict() | {"inputs": {}}
     if attrs.get("study_protocol") == "selection" and params:
-        from neurorat.circuits.basal_ganglia import basal_ganglia
+        from neurorat.models.gpr import basal_ganglia
 
         return basal_ganglia(params["n_channels"], params["dopamine"], params["variant"]).to_dict()
     return {}
@@ -528,7 +525,7 @@ def export_nwb(recording: str | os.PathLike, out, **options) -> list[Path]:
     """Read a recording NetCDF (``recording.nc``, ``selection.nc``, ``study.nc`` with
     ``--record``) and write its runs as NWB files with :func:`to_nwb` (file stem: the
     NetCDF's); return the paths written."""
-    from neurorat.recording import load
+    from neurorat.recordings.netcdf import load
 
     path = Path(recording)
     if not path.is_file():

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from .._names import unknown_name_message
+from neurorat._core.names import unknown_name_message
+
 from ..analysis._validation import require_var
 from ._common import fig_ax
 

@@ -76,7 +76,7 @@ def selection(
     gpi : xarray.DataArray, dims (``time``, ``channel``)
         GPi output with a ``time`` coord in seconds.
     selected : xarray.DataArray, optional
-        Precomputed selection (e.g. from ``neurorat.circuits.selection.selected_channels``):
+        Precomputed selection (e.g. from ``neurorat.analysis.selection.selected_channels``):
         dims (``time``,) holding a channel index (-1 / NaN: none) or a channel label
         ("" / None: none), or boolean dims (``time``, ``channel``).
     phases : sequence of (start, stop, label), optional

@@ -7,7 +7,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass, static
+from neurorat._core.modules import pytree_dataclass, static
 from neurorat.populations._checks import check_positive, check_size
 from neurorat.populations.output import Ramp
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass, static
+from neurorat._core.modules import pytree_dataclass, static
 from neurorat.populations._checks import check_positive, check_size
 
 

@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neurorat._pytree import pytree_dataclass, static
+from neurorat._core.modules import pytree_dataclass, static
 from neurorat.populations._checks import check_positive, check_size
 from neurorat.populations.lif import LIFState, integrate_and_fire
 from neurorat.populations.output import Ramp

@@ -9,7 +9,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass
+from neurorat._core.modules import pytree_dataclass
 
 
 @pytree_dataclass

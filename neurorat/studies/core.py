@@ -20,11 +20,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from neurorat import _interrupt
-from neurorat._seeds import SeedError, check_seed, check_seeds, parse_seeds
-from neurorat.constants import DEFAULT_PHYSICS
+from neurorat._core.seeds import SeedError, check_seed, check_seeds, parse_seeds
+from neurorat.environments.constants import DEFAULT_PHYSICS
 from neurorat.lesion import Lesion, LesionError
-from neurorat.recording import json_attr, provenance, save
+from neurorat.recordings.netcdf import json_attr, provenance, save
+from neurorat.runtime import interrupt as _interrupt
+from neurorat.runtime.progress import NoProgressMeter, ProgressMeter, check_meter
 from neurorat.studies import store
 from neurorat.studies.protocols import StudyError, StudyProtocol, make_protocol
 
@@ -33,7 +34,7 @@ DEFAULT_SEEDS = 20
 
 MIN_LANES = 2
 """A batch has at least two lanes (XLA compiles a batch of one differently; see
-:meth:`~neurorat.experiments.plus_maze.PlusMazeExperiment.run_pairs`)."""
+:meth:`~neurorat.experiments.plus_maze.experiment.PlusMazeExperiment.run_pairs`)."""
 
 RATES = {
     # rat-steps (one run advanced by one control step) per second in vmapped batches of 16 after
@@ -121,9 +122,9 @@ def normalise_conditions(conditions) -> dict[str, Lesion]:
 
 def normalise_seeds(seeds) -> Sequence[int]:
     """A count ``n`` -> ``range(n)``; text ``"20"``, ``"1000-1099"`` or ``"3,5,8"`` -> what
-    :func:`neurorat._seeds.parse_seeds` makes of it; a ``range`` -> itself (bounds checked,
+    :func:`neurorat._core.seeds.parse_seeds` makes of it; a ``range`` -> itself (bounds checked,
     never expanded, so a huge count costs nothing here); another sequence -> a list of its
-    distinct ints. Every seed must lie in ``[0, MAX_SEED]`` (:func:`neurorat._seeds.check_seed`:
+    distinct ints. Every seed must lie in ``[0, MAX_SEED]`` (:func:`neurorat._core.seeds.check_seed`:
     a larger seed would wrap to the same animal as a smaller one)."""
     if isinstance(seeds, bool | np.bool_):
         raise StudyError(f"seeds must be a count or a list of integers, got {seeds!r}")
@@ -454,39 +455,41 @@ def plan_study(
     )
 
 
-def _run_batch(protocol: StudyProtocol, pairs, *, record: bool, progress: bool) -> list[dict]:
+def _run_batch(protocol: StudyProtocol, pairs, *, record: bool, meter) -> list[dict]:
     """Run one batch (the seam tests patch to simulate a crash)."""
-    return protocol.run_batch(pairs, record=record, progress=progress)
+    return protocol.run_batch(pairs, record=record, meter=meter)
 
 
 def run_batch(protocol: StudyProtocol, pairs, lanes: int, *, record: bool,
-              progress: bool = False) -> xr.Dataset:  # fmt: skip
+              meter: ProgressMeter | None = None) -> xr.Dataset:  # fmt: skip
     """One batch of a study as its batch Dataset (what ``batches/batch-NNNNN.nc`` holds):
     ``pairs`` of ``(Lesion, seed)`` padded with copies of the last to ``lanes``, run as one
     vmapped program. In-process studies and every Dask worker
     (:mod:`neurorat.studies.distributed`) run a batch through this one function; it depends
     only on its arguments, so a batch run again (a retried task) gives the same Dataset."""
     padded = list(pairs) + [pairs[-1]] * (lanes - len(pairs))
-    results = _run_batch(protocol, padded, record=record, progress=progress)[: len(pairs)]
+    results = _run_batch(protocol, padded, record=record, meter=meter)[: len(pairs)]
     return store.batch_dataset(pairs, results, list(protocol.metric_docs))
 
 
-def _local_batches(plan: StudyPlan, progress: bool):
+def _local_batches(plan: StudyPlan, meter: ProgressMeter):
     """``(pairs, batch Dataset)`` of each batch left, run one after another in this process."""
-    inner = progress and plan.protocol.physics == "brax"  # minutes per batch: show its steps
+    shows = not isinstance(meter, NoProgressMeter)
+    inner = meter if shows and plan.protocol.physics == "brax" else None  # minutes per batch
     for pairs in plan.batches():
         _interrupt.check()
         yield pairs, run_batch(plan.protocol, pairs, plan.lanes, record=plan.record,
-                               progress=inner)  # fmt: skip
+                               meter=inner)  # fmt: skip
 
 
-def run_study(plan: StudyPlan, *, progress: bool = True, scheduler=None) -> xr.Dataset:
+def run_study(plan: StudyPlan, *, meter: ProgressMeter | None = None,
+              scheduler=None) -> xr.Dataset:  # fmt: skip
     """Run the batches of ``plan``, writing each as it finishes (with ``plan.out``), and return
     (and write) the assembled study. See :func:`study`.
 
     Refuses (:class:`StudyError`, before any work) a study that would not fit in memory or on
     disk, and -- with ``scheduler`` -- a Dask scheduler that cannot be reached. Between batches
-    it calls :func:`neurorat._interrupt.check`, so inside :func:`neurorat._interrupt.handling`
+    it calls :func:`neurorat.runtime.interrupt.check`, so inside :func:`neurorat.runtime.interrupt.handling`
     one SIGINT or SIGTERM stops it at the next chunk of the batch in flight (finished batches
     stay on disk)
     even when the signal's exception was swallowed.
@@ -503,13 +506,13 @@ def run_study(plan: StudyPlan, *, progress: bool = True, scheduler=None) -> xr.D
 
         client, owned = distributed.connect(scheduler)
     try:
-        return _run(plan, progress, client)
+        return _run(plan, check_meter(meter), client)
     finally:
         if owned:
             client.close()
 
 
-def _run(plan: StudyPlan, progress: bool, client) -> xr.Dataset:
+def _run(plan: StudyPlan, meter: ProgressMeter, client) -> xr.Dataset:
     """:func:`run_study` once checked: batches in this process, or on ``client``'s cluster."""
     proto = plan.protocol
     if plan.out is not None:
@@ -519,13 +522,9 @@ def _run(plan: StudyPlan, progress: bool, client) -> xr.Dataset:
     if plan.out is not None:
         store.remove_stale_temporaries(plan.out)
         store.write_manifest(plan.out, plan.manifest)
-    bar = None
-    if progress and plan.n_todo:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=plan.n_todo, desc=f"{proto.name} study", unit="run")
+    bar = meter.start(plan.n_todo, f"{proto.name} study", unit="run")
     if client is None:
-        finished = _local_batches(plan, progress)
+        finished = _local_batches(plan, meter)
     else:
         from neurorat.studies import distributed
 
@@ -537,14 +536,11 @@ def _run(plan: StudyPlan, progress: bool, client) -> xr.Dataset:
             else:
                 for i, (lesion, seed) in enumerate(pairs):
                     memory[(store.lesion_key(lesion), seed)] = (batch, i)
-            if bar is not None:
-                bar.set_postfix_str(f"batch {b + 1}/{plan.n_batches}")
-                bar.update(len(pairs))
+            bar.update(len(pairs), f"batch {b + 1}/{plan.n_batches}")
             _interrupt.check()
     finally:
         finished.close()  # a distributed run cancels the batches still in flight
-        if bar is not None:
-            bar.close()
+        bar.close()
     runs = store.read_batches(plan.out) if plan.out is not None else memory
     ds = assemble(plan, runs)
     _interrupt.check()
@@ -645,7 +641,7 @@ def study(
     *,
     out=None,
     batch_size: int = 16,
-    progress: bool = True,
+    meter: ProgressMeter | None = None,
     record: bool = False,
     protocol_options=None,
     scheduler=None,
@@ -674,12 +670,13 @@ def study(
     out : a folder to make the study resumable (see below); ``None`` keeps it in memory.
     batch_size : runs per vmapped batch (memory grows linearly with it; 16 kinematic plus-maze
         runs take about 30 MB without ``record``).
-    progress : show a progress bar over runs.
+    meter : a progress meter over runs (:class:`~neurorat.runtime.TqdmProgressMeter`: a bar;
+        default none).
     record : also return every run's recording, variables ``rec_<name>`` over (``condition``,
         ``seed``, ``time``, ...). A full plus-maze recording is about 11 MB per run (10,250
         control steps), so 6 conditions x 20 seeds hold about 1.3 GB in memory and on disk.
     protocol_options : the protocol's parameters: for ``plus_maze`` the
-        :class:`~neurorat.experiments.plus_maze.PlusMazeProtocol` fields (``pretraining``,
+        :class:`~neurorat.experiments.plus_maze.experiment.PlusMazeProtocol` fields (``pretraining``,
         ``training``, ``recall`` in control steps, ``pretraining_rewards``); for ``selection``
         ``variant``, ``n_channels``, ``dopamine``, ``dt``, ``phase_duration``.
     scheduler : run the batches as tasks on a Dask ``distributed`` cluster, one vmapped batch
@@ -714,7 +711,7 @@ def study(
 
     Everything is validated before any simulation starts (see :func:`plan_study`), and a study
     whose estimated memory or disk exceeds what is available is refused with the estimates
-    (:meth:`StudyPlan.check_resources`). Inside :func:`neurorat._interrupt.handling` a SIGINT
+    (:meth:`StudyPlan.check_resources`). Inside :func:`neurorat.runtime.interrupt.handling` a SIGINT
     or SIGTERM stops the study at the next chunk of the batch in flight; the finished batches are
     kept.
     """
@@ -722,12 +719,12 @@ def study(
         protocol, conditions, seeds, physics, out=out, batch_size=batch_size, record=record,
         protocol_options=protocol_options,
     )  # fmt: skip
-    return run_study(plan, progress=progress, scheduler=scheduler)
+    return run_study(plan, meter=meter, scheduler=scheduler)
 
 
 def load_study(path) -> xr.Dataset:
     """Read a ``study.nc`` (or the folder holding it); JSON attrs stay strings (``json.loads``)."""
-    from neurorat.recording import load
+    from neurorat.recordings.netcdf import load
 
     path = Path(path)
     if path.is_dir():

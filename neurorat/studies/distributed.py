@@ -27,7 +27,7 @@ import json
 import threading
 import uuid
 
-from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
+from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS
 from neurorat.studies import core, store
 from neurorat.studies.protocols import StudyError, make_protocol
 

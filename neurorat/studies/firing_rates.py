@@ -2,7 +2,7 @@
 
 A spiking rat (``brain.neurons="lif"``) keeps, in every run, each pool's spike count over each
 control step (``<pool>_spike_count``, accumulated inside the compiled loop; see
-:func:`neurorat.experiments.plus_maze_records.spike_count_variables`), so a study's batch gets
+:func:`neurorat.experiments.plus_maze.records.spike_count_variables`), so a study's batch gets
 the pools' mean firing rates without a full recording. Per run, :func:`mean_firing_rates` turns
 them into ``firing_rate_<pool>`` (spikes/s per neuron over the run, or over one stage of the
 protocol); per condition, :func:`firing_rate_table` gives each pool's mean rate over the seeds
@@ -24,9 +24,9 @@ import math
 import numpy as np
 import xarray as xr
 
-from neurorat._names import unknown_name_message
-from neurorat.constants import STAGES
-from neurorat.records import Schema, Variable
+from neurorat._core.names import unknown_name_message
+from neurorat.environments.constants import STAGES
+from neurorat.recordings.schema import Schema, Variable
 
 __all__ = [
     "FIRING_RATE_PREFIX",
@@ -46,7 +46,7 @@ def firing_rate_metrics(pools) -> Schema:
     """The declaration of a spiking study's firing-rate metrics, one float per run and pool.
 
     ``pools``: pool name -> number of neurons
-    (:func:`neurorat.experiments.plus_maze_records.spiking_pools` of the brain's circuit); empty
+    (:func:`neurorat.experiments.plus_maze.records.spiking_pools` of the brain's circuit); empty
     for a rate-coded brain, which gives an empty schema."""
     return Schema(
         "firing_rates",

@@ -6,11 +6,11 @@ batch of ``(lesion, seed)`` pairs as ONE vmapped program and turn each run into 
 metrics (and, when asked, its recording).
 
 * ``plus_maze``: the closed-loop plus-maze replication
-  (:class:`neurorat.experiments.plus_maze.PlusMazeExperiment`); metrics from
-  :func:`neurorat.experiments.plus_maze_metrics.plus_maze_metrics`, flattened.
+  (:class:`neurorat.experiments.plus_maze.experiment.PlusMazeExperiment`); metrics from
+  :func:`neurorat.experiments.plus_maze.metrics.plus_maze_metrics`, flattened.
 * ``selection``: the five-phase basal ganglia selection experiment
-  (:func:`neurorat.experiments.selection.standard_experiment`); metrics from its
-  :func:`~neurorat.experiments.selection.phase_table`. The model is deterministic, so seeds only
+  (:func:`neurorat.experiments.selection.experiment.standard_experiment`); metrics from its
+  :func:`~neurorat.experiments.selection.experiment.phase_table`. The model is deterministic, so seeds only
   replicate (every seed of a condition gives the same numbers).
 """
 
@@ -23,21 +23,17 @@ import math
 import numpy as np
 import xarray as xr
 
-from neurorat._names import unknown_name_message
-from neurorat.constants import STAGES, check_physics
-from neurorat.experiments.plus_maze_records import METRICS, RUN_ARRAYS
-from neurorat.experiments.plus_maze_records import metric_docs as docs_of
+from neurorat._core.names import unknown_name_message
+from neurorat.environments.constants import STAGES, check_physics
+from neurorat.errors import StudyError
+from neurorat.experiments.plus_maze.records import METRICS, RUN_ARRAYS
+from neurorat.experiments.plus_maze.records import metric_docs as docs_of
 from neurorat.lesion import Lesion
-from neurorat.records import Schema, Variable
+from neurorat.recordings.schema import Schema, Variable
 
 RECORDING_PREFIX = "rec_"
 """Recorded variables of a ``record=True`` study are named ``rec_<name>`` (``rec_x``,
 ``rec_place_cells``, ``rec_ventral.gpi``) so they never clash with a metric."""
-
-
-class StudyError(ValueError):
-    """A study is misconfigured (protocol, physics, seeds, options) or its output folder holds a
-    different study."""
 
 
 def _check_options(options, allowed: dict, protocol: str) -> dict:
@@ -87,7 +83,7 @@ class StudyProtocol:
 
     name: str = ""
     metrics: Schema = Schema("none")
-    """The declaration of a run's scalar metrics (:mod:`neurorat.records`)."""
+    """The declaration of a run's scalar metrics (:mod:`neurorat.recordings.schema`)."""
     metric_docs: dict[str, tuple[str, str]] = {}
     """``name -> (meaning, units)`` of each metric, from :attr:`metrics`."""
     key_metrics: tuple[str, ...] = ()
@@ -127,7 +123,7 @@ class StudyProtocol:
     def prepare(self, lesions) -> None:
         """Called once with every lesion of the study before any batch (fixes array shapes)."""
 
-    def run_batch(self, pairs, *, record: bool, progress: bool = False) -> list[dict]:
+    def run_batch(self, pairs, *, record: bool, meter=None) -> list[dict]:
         """Run ``pairs`` of ``(Lesion, seed)`` as one vmapped batch; one dict per pair with
         ``metrics`` (name -> scalar), ``extra`` (name -> (dims, array)) and ``recording``
         (a Dataset, or None)."""
@@ -174,10 +170,10 @@ PLUS_MAZE_KEY_METRICS = (
 
 def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
     """Scalar metrics and per-run arrays from the nested :func:`plus_maze_metrics` dict: the
-    variables that :data:`~neurorat.experiments.plus_maze_records.METRICS` and
-    :data:`~neurorat.experiments.plus_maze_records.RUN_ARRAYS` declare (a mismatch is a
+    variables that :data:`~neurorat.experiments.plus_maze.records.METRICS` and
+    :data:`~neurorat.experiments.plus_maze.records.RUN_ARRAYS` declare (a mismatch is a
     ``RuntimeError``)."""
-    from neurorat.experiments.plus_maze_metrics import is_descending
+    from neurorat.experiments.plus_maze.metrics import is_descending
 
     out = {}
     for group in ("clean_selection", "closely_fought"):
@@ -211,7 +207,7 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
     if list(out) != list(METRICS.names()) or list(arrays) != list(RUN_ARRAYS.names()):
         raise RuntimeError(
             "the flattened plus-maze metrics differ from their declaration in "
-            "neurorat/experiments/plus_maze_records.py: "
+            "neurorat/experiments/plus_maze/records.py: "
             f"{sorted(set(out) ^ set(METRICS.names()) | set(arrays) ^ set(RUN_ARRAYS.names()))}"
         )
     extra = {name: (RUN_ARRAYS.variable(name).dims, value) for name, value in arrays.items()}
@@ -222,8 +218,8 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
 def _plus_maze_experiment(physics: str, stages: tuple, brain: tuple = ()):
     """One compiled experiment per (physics, protocol, brain), reused across studies in a
     process; ``brain``: the ``BrainConfig`` fields that differ from the default."""
-    from neurorat.agent.brain import BrainConfig
-    from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.models.rat.brain import BrainConfig
 
     protocol = PlusMazeProtocol(**dict(stages))
     return PlusMazeExperiment(physics, protocol=protocol, config=BrainConfig(**dict(brain)))
@@ -245,7 +241,7 @@ the kinematic rate: 306 and 196 rat-steps/s at 16 lanes, at load 1.2-1.6 and 4-5
 
 class PlusMazeStudy(StudyProtocol):
     """The plus-maze replication as a study protocol (options: the
-    :class:`~neurorat.experiments.plus_maze.PlusMazeProtocol` fields, and
+    :class:`~neurorat.experiments.plus_maze.experiment.PlusMazeProtocol` fields, and
     :data:`BRAIN_OPTIONS`)."""
 
     name = "plus_maze"
@@ -260,9 +256,9 @@ class PlusMazeStudy(StudyProtocol):
     )  # recall_order, pretraining_order, arm_reward: 12
 
     def __init__(self, physics: str, options=None):
-        from neurorat.agent.brain import BrainConfig, brain_circuit, brain_parameters
-        from neurorat.experiments.plus_maze import PlusMazeProtocol
-        from neurorat.experiments.plus_maze_records import spiking_pools
+        from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol
+        from neurorat.experiments.plus_maze.records import spiking_pools
+        from neurorat.models.rat.brain import BrainConfig, brain_circuit, brain_parameters
         from neurorat.parameters import ParameterError
 
         from .firing_rates import firing_rate_metrics
@@ -320,9 +316,9 @@ class PlusMazeStudy(StudyProtocol):
 
     def condition(self, lesion: Lesion):
         """The condition resolved once for the study's life against the brain's description
-        and the run length (a :class:`~neurorat.agent.brain.BrainCondition`: its circuit
+        and the run length (a :class:`~neurorat.models.rat.brain.BrainCondition`: its circuit
         terms, and its parameter settings checked); the brain runs it as it is."""
-        from neurorat.agent.brain import brain_condition
+        from neurorat.models.rat.brain import brain_condition
 
         cache = self.__dict__.setdefault("_conditions", {})
         if lesion not in cache:
@@ -355,16 +351,19 @@ class PlusMazeStudy(StudyProtocol):
         conditions = [self.condition(x) for x in lesions] or [self.condition(Lesion())]
         self._entries = self.experiment.brain.lesion_entries(conditions)
 
-    def run_batch(self, pairs, *, record: bool, progress: bool = False) -> list[dict]:
+    def run_batch(self, pairs, *, record: bool, meter=None) -> list[dict]:
         """One vmapped closed-loop batch; metrics from each lane's arrays (the same numbers as
         from its Dataset), which is built only for a recording (``record``)."""
-        from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
+        from neurorat.experiments.plus_maze.experiment import METRICS
+        from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
+        from neurorat.runtime.recording import Recording
 
         from .firing_rates import mean_firing_rates
 
         exp = self.experiment  # conditions keep their parameter settings: the brain applies them
         pairs = [(self.condition(Lesion.parse(lesion)), seed) for lesion, seed in pairs]
-        records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
+        recording = Recording() if record else Recording(variables=METRICS)
+        records = exp.run_pairs(pairs, recording=recording, meter=meter, entries=self._entries)
         over_time = exp.time_coordinates()  # one run's time, step and stage: every lane's
         results = []
         for i, (lesion, seed) in enumerate(pairs):
@@ -469,8 +468,8 @@ class SelectionStudy(StudyProtocol):
     trace_bytes_per_step = 150  # the experiment records every run to measure it
 
     def __init__(self, physics: str, options=None):
-        from neurorat.circuits.basal_ganglia import basal_ganglia, check_variant
-        from neurorat.experiments.selection import standard_schedule
+        from neurorat.experiments.selection.experiment import standard_schedule
+        from neurorat.models.gpr import basal_ganglia, check_variant
 
         self.physics = "none"  # a circuit without a body
         self.options = _check_options(options, self.defaults, self.name)
@@ -491,9 +490,9 @@ class SelectionStudy(StudyProtocol):
         """The circuit variant, size, dopamine level, time step and phase length."""
         return dict(self.options)
 
-    def run_batch(self, pairs, *, record: bool, progress: bool = False) -> list[dict]:
+    def run_batch(self, pairs, *, record: bool, meter=None) -> list[dict]:
         """All pairs' lesions as one vmapped ``condition`` batch of the standard experiment."""
-        from neurorat.experiments.selection import phase_table, standard_experiment
+        from neurorat.experiments.selection.experiment import phase_table, standard_experiment
 
         o = self.options
         # one condition per pair, labelled apart so that repeated lesions are allowed

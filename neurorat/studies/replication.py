@@ -28,9 +28,9 @@ import numpy as np
 import scipy.stats
 import xarray as xr
 
-from neurorat._names import unknown_name_message
+from neurorat._core.names import unknown_name_message
 from neurorat.analysis.statistics import _mean_difference, bootstrap_ci, compare_to_control
-from neurorat.constants import STAGES
+from neurorat.environments.constants import STAGES
 
 PROPORTION, MEAN = "proportion", "mean"
 
@@ -41,7 +41,7 @@ PROJECTION = "place_cells->amygdala"
 def replication_conditions(pretraining: int = 3000, training: int = 3500) -> dict[str, str]:
     """Group name -> lesion string of the replication, in order, for a protocol whose
     pre-training and training last ``pretraining`` and ``training`` control steps (the
-    :class:`~neurorat.experiments.plus_maze.PlusMazeProtocol` fields).
+    :class:`~neurorat.experiments.plus_maze.experiment.PlusMazeProtocol` fields).
 
     ``no_training_learning`` stops the association's learning during training only. Control
     step ``i`` (from 0) acts at ``t = (i + 1) dt``, the step numbers a window in ``steps``
@@ -122,7 +122,7 @@ def replication_table(
     Parameters
     ----------
     ds : a plus-maze study Dataset (dims ``condition``, ``seed``; the metrics of
-        :data:`~neurorat.experiments.plus_maze_records.METRICS` and ``pretraining_order``).
+        :data:`~neurorat.experiments.plus_maze.records.METRICS` and ``pretraining_order``).
     control : the condition the others are compared with (default ``"sham"``).
     confidence, n_resamples, seed : interval level, bootstrap and permutation resamples, and
         the seed of the resampling (the table is reproducible).

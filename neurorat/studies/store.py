@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from neurorat.recording import load, save, write_json
+from neurorat.recordings.netcdf import load, save, write_json
 from neurorat.studies.protocols import StudyError
 
 FORMAT = "neurorat-study/1"
@@ -299,7 +299,7 @@ def write_batch(out: Path, ds: xr.Dataset) -> Path:
 
 def read_batches(out: Path) -> dict:
     """Every finished run in ``out``: ``(lesion_key, seed) -> (batch Dataset, run index)``."""
-    from neurorat import _interrupt
+    from neurorat.runtime import interrupt as _interrupt
 
     runs = {}
     for path in batch_files(out):

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import neurorat as nr
-from neurorat.agent import brain_circuit
 from neurorat.circuits import (
     Circuit,
     CircuitDescription,
@@ -16,10 +15,11 @@ from neurorat.circuits import (
     Hebbian,
     Recruitment,
     ThreeFactor,
-    basal_ganglia,
     compile_circuit,
     register_type,
 )
+from neurorat.models.gpr import basal_ganglia
+from neurorat.models.rat import brain_circuit
 from neurorat.populations import LIF, LeakyIntegrator, Sigmoid
 
 
@@ -104,7 +104,6 @@ def test_the_compiler_caches_on_the_description_and_dt():
     assert compile_circuit(basal_ganglia(4), 0.002) is not compiled
     assert not hasattr(basal_ganglia(4), "_compiled")  # nothing cached in the description
     ds = nr.simulate(basal_ganglia(4), {"salience": [0.5, 0, 0, 0]}, 0.001, duration=0.01)
-    assert compile_circuit(basal_ganglia(4), 0.001)._runners  # simulate's runner, reused
     assert ds.gpi.shape == (10, 4)
 
 

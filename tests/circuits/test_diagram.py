@@ -15,8 +15,6 @@ import pytest  # noqa: E402
 from click.testing import CliRunner  # noqa: E402
 from matplotlib.colors import to_hex  # noqa: E402
 
-from neurorat.agent.brain import brain_circuit  # noqa: E402
-from neurorat.circuits.basal_ganglia import basal_ganglia  # noqa: E402
 from neurorat.circuits.diagram import (  # noqa: E402
     COLOURS,
     circuit_layout,
@@ -26,6 +24,8 @@ from neurorat.circuits.diagram import (  # noqa: E402
 from neurorat.circuits.resolution import resolve_lesion  # noqa: E402
 from neurorat.cli import main  # noqa: E402
 from neurorat.lesion import LesionError  # noqa: E402
+from neurorat.models.gpr import basal_ganglia  # noqa: E402
+from neurorat.models.rat.brain import brain_circuit  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

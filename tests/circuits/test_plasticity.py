@@ -44,7 +44,7 @@ def taught(rule, *, initial=0.0, modulator=None):
 def run(circuit, inputs, duration, lesion=None, **kw):
     return nr.simulate(
         circuit, inputs, DT, duration=duration, lesion=lesion,
-        record=["post", "weights:pre->post"], **kw,
+        recording=["post", "weights:pre->post"], **kw,
     )  # fmt: skip
 
 
@@ -165,7 +165,7 @@ SEQUENCE = np.array(
 
 def test_recruitment_fills_rows_in_order_only_when_novel():
     ds = nr.simulate(recruiting(), {"pattern": SEQUENCE}, DT,
-                     record=["cells", "weights:pattern->cells"])  # fmt: skip
+                     recording=["cells", "weights:pattern->cells"])  # fmt: skip
     w = ds["weights:pattern->cells"].values
     assert ds["weights:pattern->cells"].dims == ("time", "cell", "feature")
     expected_rows = [
@@ -191,7 +191,7 @@ def test_recruitment_stores_what_the_hippocampal_map_stores(capacity):
     """The rule recruits as the hippocampal map of Koene et al. does (a new cell in the first
     free slot when the best Gaussian match is below the threshold; an all-zero pattern standing
     for an invalid place code), checked against a plain reference loop."""
-    from neurorat.agent import hippocampus as hip
+    from neurorat.models.rat import hippocampus as hip
 
     rng = np.random.default_rng(3)
     codes = rng.uniform(-1, 1, (60, 4)).astype(np.float32) * 0.6
@@ -205,7 +205,7 @@ def test_recruitment_stores_what_the_hippocampal_map_stores(capacity):
         if np.any(code != 0) and best < params.recruit_threshold and n < capacity:
             stored[n], n = code, n + 1
     ds = nr.simulate(recruiting(capacity, params.place_width, params.recruit_threshold),
-                     {"pattern": codes}, DT, record=["weights:pattern->cells"])  # fmt: skip
+                     {"pattern": codes}, DT, recording=["weights:pattern->cells"])  # fmt: skip
     np.testing.assert_array_equal(ds["weights:pattern->cells"].values[-1], stored)
     recruited = n
     assert recruited == capacity if capacity < 55 else 3 < recruited < 55  # full / revisits
@@ -256,7 +256,7 @@ def test_learning_conditions_vmap_like_single_runs():
     inputs = {"pre": PRE, "teacher": TEACHER}
     lesions = ["sham", "learning(pre->post)@0.02:0.04", "pre->post=0.5"]
     batch = nr.simulate(circuit, inputs, DT, duration=0.06, conditions=lesions,
-                        record=["post", "weights:pre->post"])  # fmt: skip
+                        recording=["post", "weights:pre->post"])  # fmt: skip
     for i, lesion in enumerate(lesions):
         alone = run(circuit, inputs, 0.06, lesion)
         np.testing.assert_allclose(batch["weights:pre->post"].values[i], weights(alone), atol=1e-7)
@@ -308,7 +308,7 @@ def test_bad_plastic_projections_are_refused_when_connected():
 def test_recording_unknown_weights_names_the_plastic_projections():
     with pytest.raises(CircuitError, match="did you mean 'weights:pre->post'"):
         nr.simulate(taught(Hebbian()), {"pre": PRE}, DT, duration=0.01,
-                    record=["weights:pre->psot"])  # fmt: skip
+                    recording=["weights:pre->psot"])  # fmt: skip
 
 
 # ------------------------------------------------------------------ gated imprint, stored memory
@@ -336,7 +336,7 @@ def test_imprint_writes_the_pattern_into_the_row_of_the_most_active_gate_unit():
     """Hand computation: the gate is the cells' output read this step (the previous step's
     drive); a write needs a pattern and a gate above 0.4, and overwrites the row."""
     ds = nr.simulate(imprinting(), {"code": IMPRINT_CODE, "drive": IMPRINT_DRIVE}, DT,
-                     record=["cells", "weights:code->cells"])  # fmt: skip
+                     recording=["cells", "weights:code->cells"])  # fmt: skip
     w = ds["weights:code->cells"].values
     expected = np.zeros((5, 3, 2), np.float32)
     # step 0: no pattern; step 1: gate (0, 0.9, 0) -> row 1; step 2: gate (0.1, 0.9, 0.3) -> row 1
@@ -349,10 +349,10 @@ def test_imprint_writes_the_pattern_into_the_row_of_the_most_active_gate_unit():
 
 def test_a_stored_projection_drives_nothing_but_its_lesion_and_window_act_on_it():
     inputs = {"code": IMPRINT_CODE, "drive": IMPRINT_DRIVE}
-    with_memory = nr.simulate(imprinting(), inputs, DT, record=["cells"])
-    without = nr.simulate(imprinting(stored=False), inputs, DT, record=["cells"])
+    with_memory = nr.simulate(imprinting(), inputs, DT, recording=["cells"])
+    without = nr.simulate(imprinting(stored=False), inputs, DT, recording=["cells"])
     np.testing.assert_array_equal(with_memory.cells.values, without.cells.values)
-    ds = nr.simulate(imprinting(), inputs, DT, record=["weights:code->cells"],
+    ds = nr.simulate(imprinting(), inputs, DT, recording=["weights:code->cells"],
                      conditions=["sham", "learning(code->cells)@0:0.0025", "cortex"])  # fmt: skip
     w = ds["weights:code->cells"].values
     assert w[0, -1].any()

@@ -8,8 +8,9 @@ import pytest
 
 import neurorat as nr
 from neurorat import Lesion, LesionError
-from neurorat.agent import brain_circuit
-from neurorat.circuits import ResolvedLesion, basal_ganglia, compile_circuit, resolve_lesion
+from neurorat.circuits import ResolvedLesion, compile_circuit, resolve_lesion
+from neurorat.models.gpr import basal_ganglia
+from neurorat.models.rat import brain_circuit
 
 resolution = importlib.import_module("neurorat.circuits.resolution")
 

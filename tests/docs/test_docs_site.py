@@ -34,7 +34,7 @@ def write_figures(images: Path) -> list[Path]:
     """Draw the site's circuit figures into ``images`` (what ``make docs`` does)."""
     import matplotlib.pyplot as plt
 
-    from neurorat.agent import brain_circuit
+    from neurorat.models.rat import brain_circuit
 
     images.mkdir(parents=True, exist_ok=True)
     brain = brain_circuit()
@@ -92,4 +92,4 @@ def test_site_builds_strictly(tmp_path):
         assert html.count('class="doc doc-heading"') >= 2, f"reference/{page} rendered nothing"
     circuits = (site / "reference" / "circuits.html").read_text()
     assert 'id="neurorat.circuits.diagram.plot_circuit"' in circuits
-    assert 'id="neurorat.circuits.basal_ganglia.basal_ganglia"' in circuits
+    assert 'id="neurorat.models.gpr.basal_ganglia"' in circuits

@@ -13,7 +13,7 @@ KINEMATIC = r"""
 import json, sys
 import jax
 import neurorat
-from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 from neurorat.environments import PlusMaze, State
 
 exp = PlusMazeExperiment("kinematic", protocol=PlusMazeProtocol(2, 2, 2))

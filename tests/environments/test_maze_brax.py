@@ -12,9 +12,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurorat._jax_setup import enable_compilation_cache
 from neurorat.environments import Maze, PlusMaze, rollout
 from neurorat.environments.maze import is_inside
+from neurorat.runtime.cache import enable_compilation_cache
 
 enable_compilation_cache()
 pytestmark = pytest.mark.slow

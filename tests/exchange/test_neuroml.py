@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from lems.model.model import Model
 
-from neurorat.circuits import Circuit, basal_ganglia
+from neurorat.circuits import Circuit
 from neurorat.circuits.projection import project
 from neurorat.exchange import (
     NeuroMLError,
@@ -26,10 +26,11 @@ from neurorat.exchange import (
     write_lems_simulation,
 )
 from neurorat.exchange.neuroml import definitions_path
-from neurorat.experiments.selection import standard_experiment
+from neurorat.experiments.selection.experiment import standard_experiment
 from neurorat.lesion import LesionError
+from neurorat.models.gpr import basal_ganglia
 from neurorat.populations import LIF, LeakyIntegrator, Linear, Ramp, Rectified, Sigmoid
-from neurorat.simulation import simulate
+from neurorat.runtime.simulation import simulate
 
 XSD = os.path.join(os.path.dirname(neuroml.__file__), "nml", "NeuroML_v2.3.1.xsd")
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from neurorat.circuits import basal_ganglia
 from neurorat.circuits.projection import full_matrix
 from neurorat.exchange.nir import NOT_EXPRESSED, NIRError, neuron_weights, to_nir
 from neurorat.lesion import LesionError
+from neurorat.models.gpr import basal_ganglia
 
 nir = pytest.importorskip("nir")
 

@@ -40,9 +40,9 @@ def simulated():
     """``simulate`` output of the basal ganglia: 2 lesions x 2 seeds, salience recorded."""
     salience = np.zeros((300, 3), np.float32)
     salience[100:, 0], salience[200:, 1] = 0.4, 0.6
-    return nr.simulate(nr.circuits.basal_ganglia(3), {"salience": salience}, 0.001,
+    return nr.simulate(nr.models.basal_ganglia(3), {"salience": salience}, 0.001,
                        conditions=["sham", "stn"], seed=[1, 2],
-                       record=["salience", "stn", "gpe", "gpi"])  # fmt: skip
+                       recording=["salience", "stn", "gpe", "gpi"])  # fmt: skip
 
 
 @pytest.fixture
@@ -160,7 +160,7 @@ def test_simulate_output_one_file_per_condition_and_seed(simulated, tmp_path):
 
 def test_recorded_study_one_file_per_condition_and_seed(cli, tmp_path):
     ds = nr.studies.study("selection", {"sham": "sham", "no-stn": "stn"}, [3, 7], record=True,
-                          progress=False, protocol_options={"phase_duration": 0.2})  # fmt: skip
+                          protocol_options={"phase_duration": 0.2})  # fmt: skip
     nr.save(ds, tmp_path / "study.nc")
     result = cli("export", tmp_path / "study.nc", "--out", tmp_path / "nwb")
     assert result.exit_code == 0, result.output
@@ -199,7 +199,7 @@ def test_refusals_are_usage_errors_before_writing(maze_nc, simulated, cli, tmp_p
     nr.save(simulated, tmp_path / "sim.nc")
     (tmp_path / "notes.nc").write_text("not a recording\n")
     xr.Dataset({"a": ("x", [1.0, 2.0])}).to_netcdf(tmp_path / "foreign.nc")
-    bare = nr.studies.study("selection", ["sham"], 1, progress=False,
+    bare = nr.studies.study("selection", ["sham"], 1,
                             protocol_options={"phase_duration": 0.2})  # fmt: skip
     nr.save(bare, tmp_path / "bare.nc")
     out = tmp_path / "out"

@@ -10,7 +10,7 @@ import xarray as xr
 from click.testing import CliRunner
 
 from neurorat.cli import main
-from neurorat.recording import load
+from neurorat.recordings.netcdf import load
 from neurorat.studies import StudyError
 from neurorat.studies.firing_rates import (
     firing_rate_metrics,

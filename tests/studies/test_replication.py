@@ -9,9 +9,9 @@ import pytest
 import scipy.stats
 import xarray as xr
 
-from neurorat.agent.brain import BrainConfig, brain_condition
-from neurorat.experiments.plus_maze import PlusMazeProtocol
+from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol
 from neurorat.lesion import Lesion
+from neurorat.models.rat.brain import BrainConfig, brain_condition
 from neurorat.studies.replication import (
     MEAN,
     MEASURES,

@@ -9,8 +9,8 @@ import pytest
 import xarray as xr
 
 import neurorat
-from neurorat.experiments.plus_maze import PlusMazeExperiment
-from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
+from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
 from neurorat.lesion import Lesion, LesionError
 from neurorat.studies import StudyError, core, plan_study, store, study
 from neurorat.studies.protocols import _plus_maze_experiment, flatten_plus_maze_metrics
@@ -21,7 +21,6 @@ WINDOWED = "amygdala@40:160steps"
 
 
 def tiny(conditions, seeds, **kw):
-    kw.setdefault("progress", False)
     kw.setdefault("batch_size", 2)
     return study("plus_maze", conditions, seeds, protocol_options=TINY, **kw)
 
@@ -147,7 +146,7 @@ def test_changed_configuration_is_refused_and_additions_allowed(tmp_path, monkey
     tiny({"sham": "sham"}, 2, out=out)
     manifest = (out / "manifest.json").read_text()
     with pytest.raises(StudyError, match=r"parameters\.protocol\.recall: 100 -> 120"):
-        study("plus_maze", ["sham"], 2, out=out, progress=False,
+        study("plus_maze", ["sham"], 2, out=out,
               protocol_options={**TINY, "recall": 120})  # fmt: skip
     with pytest.raises(StudyError, match="record"):
         tiny({"sham": "sham"}, 2, out=out, record=True)

@@ -18,9 +18,9 @@ from click.testing import CliRunner
 distributed = pytest.importorskip("distributed")
 cloudpickle = pytest.importorskip("cloudpickle")
 
-from neurorat._jax_setup import DEFAULT_CACHE  # noqa: E402
 from neurorat.cli import main  # noqa: E402
-from neurorat.recording import load  # noqa: E402
+from neurorat.recordings.netcdf import load  # noqa: E402
+from neurorat.runtime.cache import DEFAULT_CACHE  # noqa: E402
 from neurorat.studies import StudyError, core, study  # noqa: E402
 from neurorat.studies import distributed as dist  # noqa: E402
 
@@ -35,7 +35,7 @@ PROVENANCE = ("command_line", "neurorat_version")
 
 
 def selection_study(out, **kw):
-    return study("selection", CONDITIONS, SEEDS, progress=False, batch_size=2,
+    return study("selection", CONDITIONS, SEEDS, batch_size=2,
                  protocol_options=OPTIONS, out=out, **kw)  # fmt: skip
 
 

@@ -10,10 +10,10 @@ import pytest
 from click.testing import CliRunner
 
 from neurorat.cli import main
-from neurorat.experiments.plus_maze import PlusMazeExperiment, PlusMazeProtocol
-from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
+from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
+from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
 from neurorat.lesion import Lesion, LesionError
-from neurorat.recording import load
+from neurorat.recordings.netcdf import load
 from neurorat.studies import core, plan_study, study
 from neurorat.studies.protocols import _plus_maze_experiment, flatten_plus_maze_metrics
 
@@ -48,7 +48,7 @@ def mixed(tmp_path_factory):
     runner = _plus_maze_experiment("kinematic", TINY_KEY)._runner(False)
     before = runner._cache_size()  # other tests may have compiled it already
     # 4 conditions x 2 seeds in batches of 3: every batch mixes parameter and lesion conditions
-    ds = study("plus_maze", CONDITIONS, 2, protocol_options=TINY, batch_size=3, progress=False,
+    ds = study("plus_maze", CONDITIONS, 2, protocol_options=TINY, batch_size=3,
                out=out)  # fmt: skip
     return ds, out, runner._cache_size() - before
 

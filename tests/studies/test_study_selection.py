@@ -13,7 +13,7 @@ from neurorat.studies import StudyError, core, study
 
 @pytest.fixture(scope="module")
 def ds():
-    return study("selection", ["sham", "stn", "dopamine=0.05"], 3, progress=False, batch_size=4,
+    return study("selection", ["sham", "stn", "dopamine=0.05"], 3, batch_size=4,
                  protocol_options={"phase_duration": 0.5})  # fmt: skip
 
 
@@ -35,7 +35,7 @@ def test_selection_study_metrics(ds):
 
 
 def test_selection_study_records_and_validates(tmp_path):
-    rec = study("selection", {"sham": "sham", "no-stn": "stn"}, 2, progress=False, record=True,
+    rec = study("selection", {"sham": "sham", "no-stn": "stn"}, 2, record=True,
                 protocol_options={"phase_duration": 0.2}, out=tmp_path / "s")  # fmt: skip
     assert rec["rec_gpi"].dims == ("condition", "seed", "time", "channel")
     assert rec.sizes["time"] == 1000 and (tmp_path / "s" / "study.nc").exists()
@@ -50,7 +50,7 @@ def test_selection_study_records_and_validates(tmp_path):
 def test_seed_text_and_resuming_without_seeds(tmp_path, monkeypatch):
     out = tmp_path / "s"
     options = {"phase_duration": 0.05}
-    ds = study("selection", ["sham", "stn"], "1000-1002", progress=False, out=out,
+    ds = study("selection", ["sham", "stn"], "1000-1002", out=out,
                protocol_options=options)  # fmt: skip
     assert ds.seed.values.tolist() == [1000, 1001, 1002]
     assert json.loads((out / "manifest.json").read_text())["seeds"] == {"start": 1000,
@@ -59,7 +59,7 @@ def test_seed_text_and_resuming_without_seeds(tmp_path, monkeypatch):
     manifest = json.loads((out / "manifest.json").read_text())
     (out / "manifest.json").write_text(json.dumps({**manifest, "seeds": [1000, 1001, 1002]}))
     monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
-    again = study("selection", ["sham", "stn"], progress=False, out=out, protocol_options=options)
+    again = study("selection", ["sham", "stn"], out=out, protocol_options=options)
     xr.testing.assert_identical(again.drop_attrs(), ds.drop_attrs())
     with pytest.raises(StudyError, match="given twice"):
-        study("selection", ["sham"], "3,5,3", progress=False, protocol_options=options)
+        study("selection", ["sham"], "3,5,3", protocol_options=options)

@@ -44,7 +44,7 @@ def test_a_killed_study_resumes_without_losing_finished_runs(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert f"resuming {out}: {2 * len(finished)} runs already done" in done.stdout
     resumed = neurorat.load(out / "study.nc")
-    fresh = study("plus_maze", ["sham", "amygdala"], 4, progress=False, batch_size=2,
+    fresh = study("plus_maze", ["sham", "amygdala"], 4, batch_size=2,
                   protocol_options=dict.fromkeys(TINY, 400))  # fmt: skip
     for name in ("clean_selection_overall", "place_cells", "recall_visits"):
         np.testing.assert_array_equal(resumed[name].values, fresh[name].values)
@@ -52,13 +52,13 @@ def test_a_killed_study_resumes_without_losing_finished_runs(tmp_path):
 
 
 def test_plus_maze_study_recordings_equal_single_runs():
-    ds = study("plus_maze", {"sham": "sham", "stn": "stn"}, [3, 5], record=True, progress=False,
+    ds = study("plus_maze", {"sham": "sham", "stn": "stn"}, [3, 5], record=True,
                protocol_options=TINY)  # fmt: skip
     assert ds.rec_x.dims == ("condition", "seed", "time")
     assert ds["rec_ventral.gpi"].dims == ("condition", "seed", "time", "ventral_channel")
     exp = _plus_maze_experiment("kinematic", tuple(sorted({**TINY, "pretraining_rewards": False}
                                                           .items())))  # fmt: skip
-    alone = exp.run(5, "stn", full=True)
+    alone = exp.run(5, "stn")
     np.testing.assert_array_equal(ds.rec_x.sel(condition="stn", seed=5).values, alone.x.values)
     np.testing.assert_array_equal(
         ds["rec_place_cells"].sel(condition="stn", seed=5).values, alone.place_cells.values

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass
+from neurorat._core.modules import pytree_dataclass
 from neurorat.circuits.plasticity.rule import LearningRule, check_rate
 
 

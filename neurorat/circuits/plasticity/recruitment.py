@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from neurorat._pytree import pytree_dataclass
+from neurorat._core.modules import pytree_dataclass
 from neurorat.circuits.plasticity.rule import LearningRule, check_rate
 from neurorat.circuits.projection import gaussian_match
 
@@ -16,7 +16,7 @@ class Recruitment(LearningRule):
     is below ``threshold``, ``pre`` is written into the first all-zero row (a new cell is
     recruited). Nothing is stored when every row is taken or when ``pre`` is all zeros (no
     pattern). This is the place-cell recruitment of Koene et al. (sec. 2.1), the rule of
-    :func:`neurorat.agent.hippocampus.map_place`.
+    :func:`neurorat.models.rat.hippocampus.map_place`.
 
     The weights are the stored patterns, so the projection reads them with the
     ``"gaussian_match"`` transfer of the same ``width`` (checked when it is connected).

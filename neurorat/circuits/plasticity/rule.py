@@ -22,7 +22,7 @@ change: ``weights + g * (new - weights)``, so learning can be switched off or sc
 whatever the rule; the trace always takes the rule's new value.
 
 To add a rule, write one file with a subclass decorated by
-:func:`neurorat._pytree.pytree_dataclass` (see :mod:`~neurorat.circuits.plasticity.hebbian`):
+:func:`neurorat._core.modules.pytree_dataclass` (see :mod:`~neurorat.circuits.plasticity.hebbian`):
 subclasses register themselves by class name, so circuits using them serialise to JSON.
 """
 

@@ -1,0 +1,77 @@
+"""Recordings: stacked scan outputs turned into labelled ``xarray.Dataset`` objects.
+
+Every Dataset neurorat writes has a ``time`` coordinate in seconds, named unit dims
+(``channel``, ``cell``, ``unit`` ...), optional leading batch dims (``condition``, ``seed``),
+and attrs carrying ``dt``, parameters and provenance. ``save`` writes NetCDF atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from neurorat._core.atomic import atomic_path
+
+
+def provenance() -> dict:
+    """Attrs every saved result carries: library version and the command line."""
+    import sys
+
+    from neurorat import __version__
+
+    return {"neurorat_version": __version__, "command_line": " ".join(sys.argv)}
+
+
+def save(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``dataset`` to NetCDF atomically (temp file in the same folder, then rename), so a
+    crash never leaves a half-written file under ``path``."""
+    with atomic_path(path) as tmp:
+        dataset.to_netcdf(tmp)
+    return Path(path)
+
+
+NETCDF_SIGNATURES = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")
+"""The first bytes of a NetCDF-4 (HDF5) file and of the classic NetCDF formats."""
+
+
+def load(path: str | os.PathLike) -> xr.Dataset:
+    """Read a recording written by :func:`save` (loaded into memory, file closed).
+
+    Raises ``ValueError`` ("... is not a NetCDF file") for a file of another kind, whatever its
+    name, and ``OSError`` for one that cannot be read."""
+    with open(path, "rb") as handle:
+        head = handle.read(8)
+    if not head.startswith(NETCDF_SIGNATURES):
+        kind = "it is empty" if not head else f"it starts with {head!r}"
+        if head.lstrip()[:1] in (b"{", b"["):
+            kind = "it looks like JSON"
+        raise ValueError(
+            f"{os.fspath(path)} is not a NetCDF file ({kind}); neurorat recordings are NetCDF "
+            "files written by neurorat.save or the command line"
+        )
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
+
+def json_attr(value) -> str:
+    """Encode a nested structure for a NetCDF attribute (attrs must be flat)."""
+    return json.dumps(value, default=_to_builtin, sort_keys=True)
+
+
+def _to_builtin(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def write_json(value, path: str | os.PathLike) -> Path:
+    """Write ``value`` as indented JSON atomically (temp file, then rename)."""
+    with atomic_path(path) as tmp, open(tmp, "w") as handle:
+        json.dump(value, handle, indent=2, default=_to_builtin)
+    return Path(path)
