@@ -118,6 +118,7 @@ def case_spiking_selection() -> dict:
 
 
 def case_resting_levels() -> dict:
+    from neurorat.experiments.calibration import calibrated
     from neurorat.models.rat import RatBrain
     from neurorat.models.rat.brain import BrainConfig
 
@@ -127,7 +128,7 @@ def case_resting_levels() -> dict:
         "rate-fine": BrainConfig(substeps=10, dopamine=0.3),
         "lif": BrainConfig(neurons="lif", neurons_per_channel=10),
     }.items():
-        params = RatBrain(config).params()
+        params = calibrated(RatBrain(config)).params()
         out[f"{label}.dorsal"] = params.rest_dorsal
         out[f"{label}.ventral"] = params.rest_ventral
     return digest(out)

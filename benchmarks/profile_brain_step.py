@@ -96,9 +96,10 @@ def spiking_profile(args):
         f"spiking rat, {args.neurons_per_channel} neurons per channel ({neurons} LIF neurons), "
         f"{n} circuit steps per control step; load {os.getloadavg()}"
     )
-    params, (env_state, brain_state, pstate) = brain.params(None), exp.initial(0)
-    carry = (env_state, brain_state, pstate)
-    loop = cost(lambda p, c: exp._loop_step(p, c, jnp.int32(0), False)[0], params, carry)
+    params, (env_state, brain_state) = brain.params(None), exp.initial(0)
+    carry = (env_state, brain_state)
+    names = exp.recorded(Recording(variables="metrics"))
+    loop = cost(lambda p, c: exp._loop_step(p, c, jnp.int32(0), names)[0], params, carry)
     circuit = brain.compiled
     inputs = {s.name: jnp.full((s.size,), 0.1, jnp.float32)
               for s in circuit.description.input_specs}  # fmt: skip
@@ -164,7 +165,7 @@ def main():
     stack = lambda trees: jax.tree.map(lambda *xs: jnp.stack(xs), *trees)  # noqa: E731
     params = stack([brain.params(None)] * args.lanes)
     carry = stack([exp.initial(seed) for seed in range(args.lanes)])
-    env_state, brain_state, _ = carry
+    env_state, brain_state = carry
     obs = env_state.obs
     wheels = jnp.ones((args.lanes, 2), jnp.float32)
     circuit = brain.compiled

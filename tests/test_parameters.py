@@ -18,7 +18,8 @@ import neurorat.studies.protocols as protocols
 from neurorat.cli import main
 from neurorat.lesion import Lesion, LesionError
 from neurorat.models.rat import amygdala, hippocampus, motor, parahippocampus, sensory
-from neurorat.models.rat.brain import MODULES, BrainConfig, brain_parameters, check_condition
+from neurorat.models.rat.anatomy import RAT_AREAS, area_parameters
+from neurorat.models.rat.conditions import BrainConfig, brain_parameters, check_condition
 from neurorat.parameters import (
     ParameterError,
     ParameterSpace,
@@ -185,7 +186,7 @@ def test_a_space_splits_parameter_settings_from_a_lesion(space):
 # ------------------------------------------------------------------ the rat's brain
 def test_every_brain_parameter_is_declared_with_a_doc_and_a_source():
     space = brain_parameters()
-    for module, cls in MODULES.items():
+    for module, cls in area_parameters(RAT_AREAS).items():
         for name in specs(cls):
             assert f"{module}.{name}" in space or f"{module}.{name}" in space.aliases
     for name in specs(BrainConfig):

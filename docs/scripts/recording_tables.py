@@ -31,7 +31,9 @@ def recording_tables() -> dict[str, str]:
     from neurorat.studies.protocols import SELECTION_METRICS
 
     plus = pm.default_plus_maze_schema()
-    own = set(pm.RECORDING.names())
+    from neurorat.models.rat.anatomy import brain_records
+
+    own = set(pm.RECORDING.names()) | {v.name for v in brain_records()}
     steps = standard_schedule()[0].shape[0]
     selection = selection_schema(basal_ganglia(), steps)
     return {

@@ -41,44 +41,39 @@ NO_WINNER = -1
 CHANNEL = "channel"
 
 
-def resting_level(source, *, until: float | None = None, dt: float = 0.001, duration=2.0):
+def resting_level(source, *, until: float | None = None):
     """The resting (tonic) GPi output of each channel with zero salience.
 
-    ``source`` is either
-
-    - a recording of GPi output (DataArray with a ``time`` dim): the value at the end of the
-      resting phase, i.e. the last sample at or before ``until`` seconds; ``until`` defaults to
-      the end of ``phase`` 1 when the recording has a ``phase`` coordinate (as
-      :func:`neurorat.experiments.selection.experiment.standard_experiment` records, whose first second
-      has zero salience); or
-    - a basal ganglia :class:`~neurorat.circuits.Circuit`: it is simulated for ``duration``
-      seconds at ``dt`` with zero salience and the final GPi output returned.
+    ``source`` is a recording of GPi output (DataArray with a ``time`` dim): the value at the
+    end of the resting phase, i.e. the last sample at or before ``until`` seconds; ``until``
+    defaults to the end of ``phase`` 1 when the recording has a ``phase`` coordinate (as
+    :func:`neurorat.experiments.selection.experiment.standard_experiment` records, whose first
+    second has zero salience). (The rest of a circuit, simulated at zero salience:
+    :func:`neurorat.experiments.calibration.simulated_rest`.)
 
     Returns a DataArray over ``channel`` (plus any leading dims of the recording, e.g. one rest
     per lesion ``condition``).
     """
-    if isinstance(source, xr.DataArray):
-        if "time" not in source.dims:
-            raise ValueError("resting_level needs a recording with a 'time' dim")
-        if until is None:
-            if "phase" not in source.coords:
-                raise ValueError(
-                    "give until= (the end of the zero-salience phase, in seconds): the "
-                    "recording has no 'phase' coordinate"
-                )
-            until = float(source.time.where(source.phase == 1, drop=True).max())
-        times = source.time.values
-        if until < times[0] - 1e-12:
-            raise ValueError(f"until={until} s is before the recording starts ({times[0]} s)")
-        index = int(np.searchsorted(times, until + 1e-9, side="right")) - 1
-        rest = source.isel(time=index, drop=True)
-        return rest.drop_vars("phase", errors="ignore")
-    from neurorat.runtime.simulation import simulate
-
-    # zero salience, given explicitly (older simulate() could not scan with no inputs at all)
-    zero = np.zeros(source.inputs["salience"].size, np.float32)
-    ds = simulate(source, {"salience": zero}, dt, duration=duration, recording=["gpi"])
-    return ds.gpi.isel(time=-1, drop=True).rename("resting_level")
+    if not isinstance(source, xr.DataArray):
+        raise TypeError(
+            "resting_level reads a recording of GPi output (a DataArray); for a circuit's rest "
+            "use neurorat.experiments.calibration.simulated_rest(circuit)"
+        )
+    if "time" not in source.dims:
+        raise ValueError("resting_level needs a recording with a 'time' dim")
+    if until is None:
+        if "phase" not in source.coords:
+            raise ValueError(
+                "give until= (the end of the zero-salience phase, in seconds): the "
+                "recording has no 'phase' coordinate"
+            )
+        until = float(source.time.where(source.phase == 1, drop=True).max())
+    times = source.time.values
+    if until < times[0] - 1e-12:
+        raise ValueError(f"until={until} s is before the recording starts ({times[0]} s)")
+    index = int(np.searchsorted(times, until + 1e-9, side="right")) - 1
+    rest = source.isel(time=index, drop=True)
+    return rest.drop_vars("phase", errors="ignore")
 
 
 def threshold(rest, theta=None):

@@ -98,10 +98,19 @@ class CompiledCircuit:
         ``dt``: the rat's brain counts control steps) and circuit parameter overrides (e.g.
         ``dopamine=0.1``). ``entries`` sizes the gain table (to stack the params of several
         lesions)."""
-        from neurorat.circuits.resolution import ResolvedLesion, parameter_names, resolve_lesion
+        from neurorat.circuits.resolution import (
+            ResolvedLesion,
+            intact,
+            parameter_names,
+            resolve_lesion,
+        )
 
-        dt = None if isinstance(lesion, ResolvedLesion) else self.dt
-        resolved = resolve_lesion(lesion, self.description, dt)
+        if lesion is None:  # intact: nothing to resolve
+            resolved = intact(self.description, self.dt)
+        elif isinstance(lesion, ResolvedLesion):  # resolved once already: used as it is
+            resolved = lesion.reused(self.description)
+        else:
+            resolved = resolve_lesion(lesion, self.description, self.dt)
         d = self.description
         values = resolved.parameter_values()
         for key, value in parameters.items():

@@ -10,7 +10,11 @@ diagram, the NeuroML export and the studies read only this resolved form; handin
 
 How names resolve (:mod:`neurorat.lesion` has the grammar):
 
-* a parameter (``dopamine=0.05``) sets its level; it needs one and takes no window;
+* a parameter (``dopamine=0.05``) sets its level; it needs one and takes no window. Every
+  setting is resolved by a :class:`~neurorat.parameters.ParameterSpace` (the circuit's own,
+  :func:`circuit_parameter_space`, or a model's, such as the rat's brain, which knows its areas'
+  parameters too), the one resolver of ``path=value`` whatever channel it came by: a lesion
+  term here, ``parameters=`` or the command line's ``--set``;
 * an input, population or projection name acts on it; an area on every population in it;
 * a short name matches by suffix inside included sub-circuits: ``stn`` is every ``<prefix>.stn``,
   ``gpe->stn`` every ``<prefix>.gpe-><prefix>.stn`` within one sub-circuit;
@@ -21,6 +25,7 @@ How names resolve (:mod:`neurorat.lesion` has the grammar):
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Mapping
 
 import numpy as np
@@ -36,10 +41,12 @@ from neurorat.lesion import (
     check_windows,
     unknown_target,
 )
+from neurorat.parameters import ParameterSpace, ParameterSpec
 
-KINDS = ("gain", "learning", "parameter")
+KINDS = ("gain", "learning")
 """What a resolved term does: a gain on inputs, populations or projections; a gain on the
-learning of plastic projections; a parameter level."""
+learning of plastic projections. (A parameter setting is not a term: it is resolved into
+:attr:`ResolvedLesion.settings`.)"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,24 +60,27 @@ class ResolvedTerm:
 
     @property
     def value(self) -> float:
-        """The gain (0 when the term gives none) or the parameter level."""
-        return float(self.term.value) if self.kind == "parameter" else check_gain(self.term)
+        """The gain (0 when the term gives none)."""
+        return check_gain(self.term)
 
 
 @dataclasses.dataclass(frozen=True)
 class ResolvedLesion:
     """A lesion resolved against one circuit description (from :func:`resolve_lesion`).
 
-    ``lesion`` is the parsed lesion, ``circuit`` the description it was resolved against,
-    ``dt`` the step a window in ``steps`` counts (``None``: no such window allowed in the
-    table), ``terms`` each term with its targets, and ``checked`` the run ``(duration, dt,
-    steps)`` its windows were checked against (``None``: not checked).
+    ``lesion`` is the parsed lesion (its settings too), ``circuit`` the description it was
+    resolved against, ``dt`` the step a window in ``steps`` counts (``None``: no such window
+    allowed in the table), ``terms`` each gain or learning term with its targets,
+    ``settings`` the parameters it sets (declared path -> checked value, by the parameter space
+    it was resolved with) and ``checked`` the run ``(duration, dt, steps)`` its windows were
+    checked against (``None``: not checked).
     """
 
     lesion: Lesion
     circuit: CircuitDescription = dataclasses.field(repr=False)
     dt: float | None
     terms: tuple[ResolvedTerm, ...]
+    settings: Mapping = dataclasses.field(default_factory=dict, compare=False)
     checked: tuple | None = dataclasses.field(default=None, compare=False)
 
     def __str__(self) -> str:
@@ -83,18 +93,32 @@ class ResolvedLesion:
 
     @property
     def mapping(self) -> dict[str, tuple[str, ...]]:
-        """Human-readable: each term's text -> the names it acts on."""
-        return {str(r.term): r.targets for r in self.terms}
+        """Human-readable: each term's text -> the names it acts on (for a parameter setting,
+        the declared paths it sets), in the lesion's order."""
+        acts = {str(r.term): r.targets for r in self.terms}
+        return {
+            str(term): acts.get(str(term)) or tuple(p for p in self.settings if _sets(term, p))
+            for term in self.lesion.terms
+        }
 
     @property
     def parameters(self) -> dict[str, float]:
-        """The parameter levels the lesion sets."""
-        return {n: r.value for r in self.terms if r.kind == "parameter" for n in r.targets}
+        """The circuit parameter levels the lesion sets."""
+        circuit = self.circuit.parameters
+        return {path: float(v) for path, v in self.settings.items() if path in circuit}
 
     @property
     def windowed(self) -> bool:
         """Whether any gain acts only inside a time window."""
-        return any(r.term.has_window for r in self.terms if r.kind != "parameter")
+        return any(r.term.has_window for r in self.terms)
+
+    def reused(self, circuit, dt: float | None = None, *, steps: int | None = None,
+               what: str = "the run") -> ResolvedLesion:  # fmt: skip
+        """This lesion for a run of ``circuit`` at ``dt`` (the one it was resolved against, or
+        an equal one): nothing is resolved again; with the run's ``steps`` a window that would
+        never act is refused. What every stage given a resolved lesion calls, so that a
+        condition is resolved once (:func:`resolve_lesion` is not called again)."""
+        return _for_run(_reuse(self, as_description(circuit), dt), dt, steps, what)
 
     def parameter_values(self) -> dict[str, float]:
         """The circuit parameters a run with this lesion uses: the defaults, overridden by the
@@ -108,8 +132,6 @@ class ResolvedLesion:
         its terms' gains), as the diagram and a static export show it."""
         out: dict[str, float] = {}
         for r in self.terms:
-            if r.kind == "parameter":
-                continue
             for name in r.targets:
                 out[name] = out.get(name, 1.0) * r.value
         return out
@@ -118,8 +140,6 @@ class ResolvedLesion:
         """Each lesioned target -> its ``(gain, start, stop)`` entries, windows in seconds."""
         out: dict[str, list[tuple[float, float, float]]] = {}
         for r in self.terms:
-            if r.kind == "parameter":
-                continue
             start, stop = r.term.window_seconds(self.dt)
             for name in r.targets:
                 out.setdefault(name, []).append((r.value, start, stop))
@@ -149,37 +169,79 @@ class ResolvedLesion:
 
 
 def resolve_lesion(lesion, circuit, dt: float | None = None, *, steps: int | None = None,
-                   what: str = "the run") -> ResolvedLesion:  # fmt: skip
+                   what: str = "the run", space: ParameterSpace | None = None,
+                   per_run: bool = False) -> ResolvedLesion:  # fmt: skip
     """Resolve ``lesion`` against ``circuit`` (a description or a builder), once.
 
     ``lesion`` is a string of the grammar (:mod:`neurorat.lesion`), a
     :class:`~neurorat.Lesion`, ``None`` (sham) or a :class:`ResolvedLesion` (used as it is
-    when it was resolved against an equal circuit and the same ``dt``). ``dt`` is the step a
-    window in ``steps`` counts; with the run's ``steps`` a window that would never act in it is
-    refused (:func:`~neurorat.lesion.check_windows`; ``what`` names the run in the message).
-    A list or dict is refused: a batch of lesions is explicit (``conditions=``). Raises
+    when it was resolved against an equal circuit and the same ``dt``:
+    :meth:`ResolvedLesion.reused`). ``dt`` is the step a window in ``steps`` counts; with the
+    run's ``steps`` a window that would never act in it is refused
+    (:func:`~neurorat.lesion.check_windows`; ``what`` names the run in the message). Its
+    parameter settings (``path=value`` terms) are resolved by ``space`` (default the circuit's
+    own, :func:`circuit_parameter_space`; ``per_run``: a static parameter is refused, as in a
+    batch sharing one compile), its other terms against the circuit's names. A list or dict is
+    refused: a batch of lesions is explicit (``conditions=``). Raises
     :class:`~neurorat.LesionError` naming the bad part and the nearest valid name.
     """
     d = as_description(circuit)
     if isinstance(lesion, ResolvedLesion):
-        resolved = _reuse(lesion, d, dt)
-    else:
-        if isinstance(lesion, list | tuple | Mapping):
-            raise LesionError(
-                f"one lesion was expected, got a {type(lesion).__name__}: give a batch of "
-                "lesions as conditions=[...] (a list) or conditions={name: lesion} (a dict), "
-                "which adds a 'condition' dim, or combine terms with '+'"
-            )
-        parsed = Lesion.parse(lesion)
-        terms = tuple(_resolve_term(term, d) for term in parsed.terms)
-        check_repeats([(r.term, (r.kind, r.targets)) for r in terms], dt)
-        resolved = ResolvedLesion(parsed, d, None if dt is None else float(dt), terms)
-    if steps is not None:
-        run = (float(steps) * float(dt), float(dt), int(steps))
-        if resolved.checked != run:
-            check_windows(resolved.lesion, run[0], run[1], steps=run[2], what=what)
-            resolved = dataclasses.replace(resolved, checked=run)
+        return lesion.reused(d, dt, steps=steps, what=what)
+    if isinstance(lesion, list | tuple | Mapping):
+        raise LesionError(
+            f"one lesion was expected, got a {type(lesion).__name__}: give a batch of "
+            "lesions as conditions=[...] (a list) or conditions={name: lesion} (a dict), "
+            "which adds a 'condition' dim, or combine terms with '+'"
+        )
+    parsed = Lesion.parse(lesion)
+    space = circuit_parameter_space(d) if space is None else space
+    kept, settings = space.split(parsed, per_run=per_run)
+    terms = tuple(_resolve_term(term, d) for term in kept.terms)
+    check_repeats([(r.term, (r.kind, r.targets)) for r in terms], dt)
+    resolved = ResolvedLesion(parsed, d, None if dt is None else float(dt), terms, settings)
+    return _for_run(resolved, dt, steps, what)
+
+
+def _for_run(resolved: ResolvedLesion, dt, steps, what) -> ResolvedLesion:
+    """``resolved`` with its windows checked against a run of ``steps`` steps of ``dt``."""
+    if steps is None:
+        return resolved
+    run = (float(steps) * float(dt), float(dt), int(steps))
+    if resolved.checked != run:
+        check_windows(resolved.lesion, run[0], run[1], steps=run[2], what=what)
+        resolved = dataclasses.replace(resolved, checked=run)
     return resolved
+
+
+def _sets(term: LesionTerm, path: str) -> bool:
+    """Whether the setting ``term`` stands for the declared ``path`` (the path itself, or an
+    alias: a short name, ``dopamine`` for ``dorsal.dopamine``)."""
+    return path == term.target or path.endswith("." + term.target) or term.target == path.split(
+        ".", 1)[0]  # fmt: skip
+
+
+def intact(circuit, dt: float | None = None) -> ResolvedLesion:
+    """No lesion (every gain 1, no setting) on ``circuit``: what a run without a condition
+    reads, without resolving anything."""
+    return ResolvedLesion(Lesion(), as_description(circuit), None if dt is None else float(dt), ())
+
+
+@functools.lru_cache(maxsize=64)
+def circuit_parameter_space(d: CircuitDescription) -> ParameterSpace:
+    """The parameters of circuit ``d`` (``dopamine``; ``dorsal.dopamine`` of an included loop)
+    as a :class:`~neurorat.parameters.ParameterSpace`, a short name standing for every included
+    circuit's own (``dopamine`` -> ``dorsal.dopamine``, ``ventral.dopamine``)."""
+    declared = {
+        s.name: ParameterSpec(s.name, "float", s.default, low=s.low, high=s.high, doc=s.doc)
+        for s in d.parameter_specs
+    }
+    aliases = {}
+    for name in d.parameters:
+        short = name.rsplit(".", 1)[-1]
+        if short != name and short not in d.parameters:
+            aliases[short] = parameter_names(d, short)
+    return ParameterSpace(declared, aliases)
 
 
 def _reuse(resolved: ResolvedLesion, d: CircuitDescription, dt) -> ResolvedLesion:
@@ -206,23 +268,6 @@ def _resolve_term(term: LesionTerm, d: CircuitDescription) -> ResolvedTerm:
         check_gain(term)
         names = _projection_names(term, d, d.plastic)
         return ResolvedTerm(term, "learning", tuple(learning_target(n) for n in names))
-    named = parameter_names(d, term.target)
-    if named:
-        if term.value is None:
-            raise LesionError(
-                f"lesion {str(term)!r} sets parameter {term.target!r} and needs a level, "
-                f"e.g. '{term.target}=0.05'"
-            )
-        if term.has_window:
-            raise LesionError(f"parameter lesion {str(term)!r} cannot have a time window")
-        for name in named:
-            spec = parameters[name]
-            if not spec.low <= term.value <= spec.high:
-                raise LesionError(
-                    f"{term.target}={term.value:g} is outside the allowed range "
-                    f"[{spec.low:g}, {spec.high:g}]"
-                )
-        return ResolvedTerm(term, "parameter", named)
     check_gain(term)
     projections = d.projections
     if term.is_projection:

@@ -112,7 +112,7 @@ def _parameters(settings) -> dict:
 def _lesion(specs, parameters: dict, steps: int):
     """The ``--lesion`` options combined and checked against the brain built with the ``--set``
     ``parameters`` (names, parameter terms, windows); a parameter set by both is refused. The
-    condition is resolved here, once (a :class:`~neurorat.models.rat.brain.BrainCondition`), and
+    condition is resolved here, once (a :class:`~neurorat.circuits.ResolvedLesion`), and
     the run uses it as it is."""
     from neurorat.lesion import LesionError
     from neurorat.models.rat.brain import BrainConfig, brain_condition, configured

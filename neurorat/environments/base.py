@@ -69,3 +69,45 @@ class Env(abc.ABC):
     def unwrapped(self) -> Env:
         """The environment itself (a wrapper gives the one it wraps)."""
         return self
+
+
+class Wrapper(Env):
+    """An environment around another, as Brax's ``brax.envs.base.Wrapper``: ``reset`` and
+    ``step`` pass through unless overridden, every other attribute is the wrapped env's, and a
+    wrapper adds its own keys to the state's ``info`` and ``metrics`` (carrying the others)."""
+
+    def __init__(self, env: Env):
+        self.env = env
+
+    def reset(self, rng: jax.Array) -> State:
+        """The wrapped environment's reset."""
+        return self.env.reset(rng)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        """The wrapped environment's step."""
+        return self.env.step(state, action)
+
+    @property
+    def observation_size(self):
+        """The wrapped environment's observation size."""
+        return self.env.observation_size
+
+    @property
+    def action_size(self) -> int:
+        """The wrapped environment's action size."""
+        return self.env.action_size
+
+    @property
+    def backend(self) -> str:
+        """The wrapped environment's physics backend."""
+        return self.env.backend
+
+    @property
+    def unwrapped(self) -> Env:
+        """The innermost environment."""
+        return self.env.unwrapped
+
+    def __getattr__(self, name):
+        if name == "__setstate__":
+            raise AttributeError(name)
+        return getattr(self.env, name)

@@ -28,6 +28,7 @@ step ``a`` (``time[a] - dt``) to the end of step ``b`` (``time[b]``); an event a
 from __future__ import annotations
 
 import datetime
+import functools
 import itertools
 import json
 import os
@@ -41,7 +42,6 @@ import xarray as xr
 
 from neurorat._core.atomic import atomic_path
 from neurorat.errors import ExportError
-from neurorat.experiments.plus_maze.records import RECORDING as PLUS_MAZE_RECORDING
 
 PREFIX = "rec_"
 RATE_UNIT = "dimensionless rate"
@@ -54,9 +54,16 @@ MODULES = {
 FRAME = "maze frame: metres, origin at the maze centre, x east, y north"
 HEADING_FRAME = "maze frame: radians counter-clockwise from +x (east), in (-pi, pi]"
 
+
 #: unit and description of the plus-maze variables that are not circuit populations, from their
 #: declaration (a recording's own ``units`` / ``long_name`` attrs come first).
-TASK_VARIABLES = {v.name: (v.units, v.meaning) for v in PLUS_MAZE_RECORDING.variables}
+@functools.cache
+def task_variables() -> dict[str, tuple[str, str]]:
+    """Name -> (units, meaning) of every variable a plus-maze run records: the task's and those
+    the default brain's areas declare."""
+    from neurorat.experiments.plus_maze.records import default_plus_maze_schema
+
+    return {v.name: (v.units, v.meaning) for v in default_plus_maze_schema().variables}
 
 
 def _pynwb():
@@ -242,7 +249,7 @@ def nwb_file(run: dict, source_attrs: dict):
             unit = da.attrs.get("units", RATE_UNIT)
             nwb.add_stimulus(_series(name, da, timing, desc, unit))
         elif name not in pose or len(pose) < 3:
-            unit, desc = TASK_VARIABLES.get(name, ("", f"recorded variable {name!r}"))
+            unit, desc = task_variables().get(name, ("", f"recorded variable {name!r}"))
             desc, unit = da.attrs.get("long_name", desc), da.attrs.get("units", unit) or "n.a."
             _module(nwb, "behavior").add(_series(name, da, timing, desc, unit))
     if len(pose) == 3:
@@ -436,7 +443,7 @@ def _add_tables(nwb, rec, metrics):
         cols = []
         for name, da in columns:
             values = np.asarray(da.values)[None] if da.ndim == 0 else np.asarray(da.values)
-            unit, desc = TASK_VARIABLES.get(name, ("", name))
+            unit, desc = task_variables().get(name, ("", name))
             unit, desc = da.attrs.get("units", unit), da.attrs.get("long_name", desc)
             labels = "; ".join(_axis_labels(da, axis) for axis in range(1, da.ndim))
             text = desc + (f" ({unit})" if unit else "") + (f"; {labels}" if labels else "")

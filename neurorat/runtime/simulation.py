@@ -122,8 +122,11 @@ def simulate(
     compiled = compile_circuit(description, dt)
     if params is None:
         lesions = batch if batch is not None else [lesion]
-        resolved = [
-            resolve_lesion(each, description, dt, steps=n_steps, what="the simulation")
+        checks = {"steps": n_steps, "what": "the simulation"}
+        resolved = [  # a condition resolved already is reused, never resolved again
+            each.reused(description, dt, **checks)
+            if isinstance(each, ResolvedLesion)
+            else resolve_lesion(each, description, dt, **checks)
             for each in lesions
         ]
         entries = max(r.entries for r in resolved)

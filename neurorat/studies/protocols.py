@@ -316,7 +316,7 @@ class PlusMazeStudy(StudyProtocol):
 
     def condition(self, lesion: Lesion):
         """The condition resolved once for the study's life against the brain's description
-        and the run length (a :class:`~neurorat.models.rat.brain.BrainCondition`: its circuit
+        and the run length (a :class:`~neurorat.circuits.ResolvedLesion`: its circuit
         terms, and its parameter settings checked); the brain runs it as it is."""
         from neurorat.models.rat.brain import brain_condition
 
@@ -335,7 +335,7 @@ class PlusMazeStudy(StudyProtocol):
 
     def resolve(self, lesion):
         """The condition's circuit terms, resolved (once) against the brain's circuit."""
-        return self.condition(lesion).resolved
+        return self.condition(lesion)
 
     def settings(self, lesion: Lesion) -> dict:
         """The parameters a condition sets, by declared path (``dopamine`` gives

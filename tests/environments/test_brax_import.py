@@ -17,7 +17,7 @@ from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMa
 from neurorat.environments import PlusMaze, State
 
 exp = PlusMazeExperiment("kinematic", protocol=PlusMazeProtocol(2, 2, 2))
-env_state, brain_state, _ = exp.initial(0)
+env_state, brain_state = exp.initial(0)
 moved = jax.jit(exp.env.step)(env_state, jax.numpy.ones(2))
 print("RESULT" + json.dumps({
     "loaded": [m for m in HEAVY if m in sys.modules],

@@ -23,6 +23,7 @@ from neurorat.environments.constants import (
     check_physics,
 )
 from neurorat.experiments.plus_maze import records as pm
+from neurorat.models.rat.anatomy import brain_records
 from neurorat.models.rat.modes import MODE_LABELS, MotorMode
 from neurorat.recordings.schema import Attr, Dim, Schema, Variable, sync_markdown, variables_table
 
@@ -96,9 +97,12 @@ def test_sources_are_read_by_attribute_key_and_dotted_key():
     assert read_source(sources, "env.metrics.x") == 3.0
     with pytest.raises(AttributeError):
         read_source(sources, "obs.vision.panel_lt")
-    # every declared source names a sensed, task, protocol, environment or brain value
+    # every declared source names a sensed, task, protocol, environment or brain value: the
+    # task's in RECORDING, the brain's in its areas
     heads = {v.source.split(".")[0] for v in pm.RECORDING.variables}
-    assert heads == {"env", "task", "protocol", "obs", "brain", "final"}
+    assert heads == {"env", "task", "protocol", "obs"}
+    brain = {v.source.split(".")[0] for v in brain_records()}
+    assert brain == {"brain", "final"}
 
 
 def test_the_selection_recording_holds_what_is_declared():
@@ -327,7 +331,8 @@ def test_the_declarations_are_light_and_the_constants_consistent():
     assert STAGES == ("pretraining", "training", "recall")
     from neurorat.environments import ARM_NAMES as env_arms
     from neurorat.environments import PHYSICS as env_physics
-    from neurorat.exchange.nwb import TASK_VARIABLES
+    from neurorat.exchange.nwb import task_variables
 
     assert env_arms is ARM_NAMES and env_physics is PHYSICS
-    assert TASK_VARIABLES["mode"] == ("", pm.RECORDING.variable("mode").meaning)
+    schema = pm.default_plus_maze_schema()
+    assert task_variables()["mode"] == ("", schema.variable("mode").meaning)

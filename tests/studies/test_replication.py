@@ -174,7 +174,7 @@ def test_every_condition_resolves_against_the_brain():
         assert list(groups) == list(REPLICATION_CONDITIONS)
         for name, spec in groups.items():
             condition = brain_condition(spec, config, steps=protocol.total, what=name)
-            acts = bool(condition.resolved.terms or condition.settings)
+            acts = bool(condition.terms or condition.settings)
             assert acts == (name != "sham"), name
 
 

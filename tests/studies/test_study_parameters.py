@@ -14,6 +14,8 @@ from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMa
 from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
 from neurorat.lesion import Lesion, LesionError
 from neurorat.recordings.netcdf import load
+from neurorat.runtime.loop import compiled
+from neurorat.runtime.recording import Recording
 from neurorat.studies import core, plan_study, study
 from neurorat.studies.protocols import _plus_maze_experiment, flatten_plus_maze_metrics
 
@@ -45,12 +47,13 @@ def metrics_alone(parameters: dict, lesion: str, seed: int) -> dict:
 @pytest.fixture(scope="module")
 def mixed(tmp_path_factory):
     out = tmp_path_factory.mktemp("mixed") / "study"
-    runner = _plus_maze_experiment("kinematic", TINY_KEY)._runner(False)
-    before = runner._cache_size()  # other tests may have compiled it already
+    exp = _plus_maze_experiment("kinematic", TINY_KEY)
+    runner = compiled(exp.program(exp.recorded(Recording(variables="metrics"))))
+    before = runner.cache_size()  # other tests may have compiled it already
     # 4 conditions x 2 seeds in batches of 3: every batch mixes parameter and lesion conditions
     ds = study("plus_maze", CONDITIONS, 2, protocol_options=TINY, batch_size=3,
                out=out)  # fmt: skip
-    return ds, out, runner._cache_size() - before
+    return ds, out, runner.cache_size() - before
 
 
 def test_a_mixed_study_runs_vmapped_with_one_compile(mixed):

@@ -23,18 +23,18 @@ from __future__ import annotations
 import dataclasses
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from neurorat._core.modules import pytree_dataclass
 from neurorat._core.seeds import check_seed, check_seeds
-from neurorat._core.sorting import argsort
-from neurorat.environments import Maze, PlusMaze, set_arm_rewards, set_lights
+from neurorat.environments import Maze, PlusMaze
 from neurorat.environments.constants import DEFAULT_PHYSICS, DEFAULT_REWARDS, STAGES
+from neurorat.environments.protocol import PlusMazeProtocol, TaskProtocol
+from neurorat.experiments.calibration import resting_levels
 from neurorat.experiments.plus_maze.records import plus_maze_schema
 from neurorat.models.rat import BrainConfig, RatBrain
-from neurorat.models.rat.brain import brain_parameters, configured
+from neurorat.models.rat.anatomy import RAT_AREAS
+from neurorat.models.rat.conditions import brain_parameters, configured
 from neurorat.models.rat.modes import MODE_LABELS
 from neurorat.recordings.netcdf import json_attr, provenance
 from neurorat.runtime.export import Unstable, fingerprint
@@ -57,39 +57,6 @@ and its traced program is kept on disk (:mod:`neurorat.runtime.export`); off the
 runs whole."""
 
 
-@dataclasses.dataclass(frozen=True)
-class PlusMazeProtocol:
-    """Stage lengths in control steps (the paper's 3000, 3500, 3750) and whether pre-training
-    visits are rewarded (no: pre-training is the untrained control)."""
-
-    pretraining: int = 3000
-    training: int = 3500
-    recall: int = 3750
-    pretraining_rewards: bool = False
-
-    @property
-    def total(self) -> int:
-        return self.pretraining + self.training + self.recall
-
-    @property
-    def boundaries(self) -> tuple[int, int]:
-        """First step of training and of recall."""
-        return self.pretraining, self.pretraining + self.training
-
-    def stage_of(self, step: np.ndarray) -> np.ndarray:
-        """Stage index (0, 1, 2) of each 0-based step."""
-        a, b = self.boundaries
-        return (np.asarray(step) >= a).astype(int) + (np.asarray(step) >= b).astype(int)
-
-
-@pytree_dataclass
-class ProtocolState:
-    """The true arm-to-reward mapping (4,) and the index of the next guided arm."""
-
-    arm_reward: jax.Array
-    guide: jax.Array
-
-
 def maze_for_brain() -> Maze:
     """The maze of the replication: arms 0.40 m wide (room for the 0.12 m robot and its whiskers
     to turn), a centre lamp 0.16 m across, and whisker-range touches -- a touch of the end wall's panel counts when the
@@ -103,37 +70,46 @@ class PlusMazeExperiment:
     ``run(seed, lesion)`` gives one recording; ``run_batch(seeds, lesions)`` vmaps over both.
     A lesion may set parameters too (``"amygdala+motor.fap_duration=0.5"``, see
     :meth:`check_lesion`); ``parameters`` (dotted path -> value, as listed by
-    :func:`~neurorat.models.rat.brain.brain_parameters`) and ``module_params``
+    :func:`~neurorat.models.rat.conditions.brain_parameters`) and ``module_params``
     (``motor=MotorParams(...)``) are the brain's own (:class:`~neurorat.models.rat.RatBrain`);
-    ``brain.*`` paths change ``config``.
+    ``brain.*`` paths change ``config``; ``areas`` are the brain's areas (default the rat's,
+    :data:`~neurorat.models.rat.anatomy.RAT_AREAS`; an area of your own is one file,
+    ``docs/architecture.md``).
     """
 
     def __init__(
         self,
         physics: str = DEFAULT_PHYSICS,
-        protocol: PlusMazeProtocol = PlusMazeProtocol(),
+        protocol: PlusMazeProtocol | None = None,
         config: BrainConfig | None = None,
         maze: Maze | None = None,
         *,
         parameters=None,
+        areas=RAT_AREAS,
         **module_params,
     ):
+        protocol = PlusMazeProtocol() if protocol is None else protocol
         config = BrainConfig() if config is None else config
-        config = configured(config, brain_parameters(config).check(parameters))
+        config = configured(config, brain_parameters(config, areas=areas).check(parameters))
         self.protocol = protocol
         self.physics = physics
-        self.env = PlusMaze(
+        maze_env = PlusMaze(
             physics,
             maze or maze_for_brain(),
             rewards=DEFAULT_REWARDS,
             control_dt=config.control_dt,
             shuffle_rewards=True,
         )
+        self.env = TaskProtocol(maze_env, protocol)
+        """The plus maze under the protocol (:class:`~neurorat.environments.protocol.
+        TaskProtocol`: the lights, rewards and stages); the experiment only runs it."""
         self.brain = RatBrain(
-            config, robot=self.env.maze.robot, parameters=parameters, **module_params
-        )
+            config, robot=self.env.maze.robot, parameters=parameters, areas=areas,
+            resting=resting_levels(config), **module_params,
+        )  # fmt: skip
         landmarks = [lm.name for lm in self.env.maze.landmarks]
-        self.schema = plus_maze_schema(self.brain.circuit, protocol.total, landmarks)
+        self.schema = plus_maze_schema(self.brain.circuit, protocol.total, landmarks,
+                                       self.brain.records())  # fmt: skip
         """What a run records (:mod:`neurorat.experiments.plus_maze.records` and the brain's
         circuit populations)."""
         over_time = [v for v in self.schema.variables if "time" in v.dims]
@@ -155,28 +131,22 @@ class PlusMazeExperiment:
 
     def _initial(self, key):
         k_env, k_brain = jax.random.split(key)
-        env_state = self.env.reset(k_env)
-        mapping = env_state.info["task"].arm_reward
-        if not self.protocol.pretraining_rewards:
-            env_state = set_arm_rewards(env_state, jnp.zeros(4))
-        protocol = ProtocolState(mapping, jnp.zeros((), jnp.int32))
-        return env_state, self.brain.initial_state(k_brain), protocol
+        return self.env.reset(k_env), self.brain.initial_state(k_brain)
 
     def _loop_step(self, params, carry, k, names: tuple[str, ...]):
-        env_state, brain_state, pstate = carry
+        env_state, brain_state = carry
         obs = env_state.obs  # what the brain senses at this step
         brain_state, wheels, record = self.brain.step(params, brain_state, obs)
         env_state = self.env.step(env_state, wheels)
-        env_state, pstate = self._protocol(env_state, pstate, k)
         self._check_record(record)
         sources = {
             "env": env_state,
             "task": env_state.info["task"],
-            "protocol": pstate,
+            "protocol": env_state.info["protocol"],
             "obs": obs,
             "brain": record,
         }
-        return (env_state, brain_state, pstate), {
+        return (env_state, brain_state), {
             name: read_source(sources, self.schema.variable(name).source) for name in names
         }
 
@@ -186,33 +156,10 @@ class PlusMazeExperiment:
         for key in record:
             if key not in known:
                 raise KeyError(
-                    f"the brain records {key!r}, which neurorat/experiments/plus_maze/records.py "
-                    "does not declare: add it to RECORDING (name, dims, units, meaning, source)"
+                    f"the brain records {key!r}, which neither its areas (Area.records) nor "
+                    "neurorat/experiments/plus_maze/records.py declare: declare it in its area "
+                    "(name, dims, units, meaning, source)"
                 )
-
-    def _protocol(self, env_state, pstate, k):
-        """Lights and rewards after step ``k`` (0-based).
-
-        A stage starts with every light off, so the rat returns to the lit centre; its first
-        trial begins when the rat enters the centre: all lights lit (pre-training, recall), or the
-        next guided arm's light (training, in descending order of reward). A trial ends when no
-        light is left and the rat is back on the centre sensor, which starts the next trial.
-        """
-        train_start, recall_start = self.protocol.boundaries
-        nxt = k + 1
-        task = env_state.info["task"]
-        stage = (nxt >= train_start).astype(jnp.int32) + (nxt >= recall_start)
-        stage_start = (nxt == train_start) | (nxt == recall_start)
-        back = task.centre_entered & ~jnp.any(task.lit) & ~stage_start
-        guide = jnp.where(nxt == train_start, -1, pstate.guide)
-        guide = jnp.where(back & (stage == 1), (guide + 1) % 4, guide)
-        guided = jax.nn.one_hot(argsort(-pstate.arm_reward)[guide], 4) > 0
-        lit = jnp.where(stage_start, jnp.zeros(4, bool), task.lit)
-        lit = jnp.where(back, jnp.where(stage == 1, guided, jnp.ones(4, bool)), lit)
-        env_state = set_lights(env_state, lit)
-        rewards = jnp.where(nxt >= train_start, pstate.arm_reward, task.arm_reward)
-        env_state = set_arm_rewards(env_state, rewards)
-        return env_state, ProtocolState(pstate.arm_reward, guide)
 
     def recorded(self, recording: Recording) -> tuple[str, ...]:
         """The step variables ``recording`` asks for (None: every one; ``"metrics"``: what the
@@ -255,6 +202,7 @@ class PlusMazeExperiment:
                 self.physics,
                 self.protocol,
                 self.brain.config,
+                self.brain.areas,
                 env.maze,
                 (env.rewards, env.control_dt, env.shuffle_rewards, env.initial_charge),
                 getattr(env.rat, "_backend", None),  # the Brax pipeline
@@ -332,7 +280,7 @@ class PlusMazeExperiment:
         return HostLanes.stack([self.initial(seed) for seed in seeds])
 
     def check_lesion(self, lesion):
-        """``lesion`` resolved once into a :class:`~neurorat.models.rat.brain.BrainCondition`:
+        """``lesion`` resolved once into a :class:`~neurorat.circuits.ResolvedLesion`:
         checked against the brain's names, its parameters (a term ``path=value`` sets a
         parameter for the run; a static one is refused, see
         :func:`~neurorat.models.rat.brain.brain_condition`) and the protocol's length (a window that
@@ -403,7 +351,7 @@ class PlusMazeExperiment:
     def _final_records(self, carry) -> dict:
         """What the brain holds at the end (the place map and its values, dim ``cell``): the
         declared variables read from ``final.<field>``."""
-        _, brain, _ = carry
+        _, brain = carry
         return {
             name: np.asarray(read_source({"final": brain}, self.schema.variable(name).source))
             for name in self._final_names

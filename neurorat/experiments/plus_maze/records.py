@@ -9,8 +9,10 @@ variable's ``source`` says where the closed loop reads it:
 * ``task.<field>``: the task state (lights, touches, the centre sensor);
 * ``protocol.<field>``: the protocol state (the seed's arm-to-reward mapping);
 * ``obs.<field>``: the observation the brain sensed at the step;
-* ``brain.<key>``: the record of :meth:`~neurorat.models.rat.RatBrain.step`;
-* ``final.<field>``: the brain state at the end of the run (no ``time`` dim).
+* ``brain.<key>``: the record of :meth:`~neurorat.models.rat.RatBrain.step` (the brain's
+  areas declare these, each in its own file: :attr:`~neurorat.models.rat.area.Area.records`);
+* ``final.<field>``: the brain state at the end of the run (no ``time`` dim; declared by the
+  areas too).
 
 ``recorded="always"`` marks what every run keeps, also without a full recording (the metrics'
 inputs, :data:`METRIC_INPUTS`, and the trajectory); the rest only a full recording.
@@ -52,33 +54,6 @@ _VARIABLES = (
        "task.centre_entered", "bool", True),
     _v("arm_reward", T + ("arm",), "1", "reward of each arm in this protocol",
        "protocol.arm_reward", always=True),
-    # what the brain did
-    _v("wheels", T + ("wheel",), "rad/s", "wheel speed commands", "brain.wheels", always=True),
-    _v("mode", T, "", f"motor mode ({_MODES}; labels in attr mode_labels)", "brain.mode",
-       "int32", True),
-    _v("clean_selection", T, "", "exactly one action selected", "brain.clean_selection",
-       "bool", True),
-    _v("closely_fought", T, "", "the runner-up ventral channel was also nearly dis-inhibited",
-       "brain.closely_fought", "bool", True),
-    _v("landmark_occluded", T, "", "a landmark is hidden behind a wall",
-       "brain.landmark_occluded", "bool", True),
-    _v("recruited", T, "", "a place cell was recruited this step", "brain.recruited", "bool",
-       True),
-    _v("corrected", T, "", "path integration was reset by a place-cell match (drift "
-       "correction)", "brain.corrected", "bool", True),
-    _v("reward_sensed", T, "1", "the change in battery charge the brain sensed",
-       "brain.reward_sensed"),
-    _v("dorsal_selected", T + ("dorsal_channel",), "", "dis-inhibited dorsal channels",
-       "brain.dorsal_selected", "bool"),
-    _v("ventral_selected", T + ("sector",), "", "dis-inhibited orienting sectors",
-       "brain.ventral_selected", "bool"),
-    _v("restlessness", T, "s", "accumulated indecision", "brain.restlessness"),
-    _v("pi_position", T + ("xy",), "m",
-       "path-integration estimate of position (path-integration frame)", "brain.pi_position"),
-    _v("pi_heading", T, "rad", "path-integration heading", "brain.pi_heading"),
-    _v("learnt_place_value", T + ("cell",), "1",
-       "the weights of the plastic projection place_cells->amygdala after the step (the value "
-       "learnt for each place so far)", "brain.learnt_place_value"),
     # what the brain sensed at the step
     _v("sensor_whiskers", T + ("whisker",), "1", "whisker touch salience in [0, 1]",
        "obs.whiskers"),
@@ -98,22 +73,6 @@ _VARIABLES = (
        "obs.vision.panel_size"),
     _v("sensor_panel_lit", T + ("panel_slot",), "", "the goal panels are lit",
        "obs.vision.panel_lit", "bool"),
-    # the final place map (the brain state at the end of the run)
-    _v("place_recruited_at", ("cell",), "",
-       "control step at which each slot was recruited (negative: never)",
-       "final.hippocampus.recruited_at", "int32", True),
-    _v("place_estimate", ("cell", "xy"), "m",
-       "the place stored with each cell (path-integration frame)", "final.hippocampus.place",
-       always=True),
-    _v("place_value", ("cell",), "1", "the value the amygdala associated with each place: the "
-       "learnt weights of the plastic projection place_cells->amygdala at the end of the run",
-       "final.place_value", always=True),
-    _v("place_has_stimulus", ("cell",), "", "the cell stores a place-stimulus association",
-       "final.has_stimulus", "bool", True),
-    _v("place_stimulus", ("cell", "code"), "1", "the landmark code of the stimulus associated "
-       "with each place: the learnt weights of the plastic projection "
-       "stimulus_ahead->place_cells at the end of the run (zeros: none)",
-       "final.place_stimulus", always=True),
 )
 # fmt: on
 
@@ -171,29 +130,25 @@ RECORDING = Schema(
     ),
 )
 
-METRIC_INPUTS = tuple(v.name for v in RECORDING.variables if v.recorded == "always")
+METRIC_INPUTS = (
+    *(v.name for v in RECORDING.variables if v.recorded == "always"),
+    "wheels", "mode", "clean_selection", "closely_fought", "landmark_occluded", "recruited",
+    "corrected", "place_recruited_at", "place_estimate", "place_value", "place_has_stimulus",
+    "place_stimulus",
+)  # fmt: skip
 """The variables the metrics read (:func:`~neurorat.experiments.plus_maze.metrics.plus_maze_metrics`):
-every run records them."""
+the task's, and those the brain's areas declare (``recorded="always"``: every run records them;
+a test checks that the rat's areas declare each)."""
 
 
-PLACE_CELL_SPIKES = _v(
-    "place_cells_spikes",
-    T + ("cell",),
-    "spikes",
-    "spike count over the control step of each "
-    "place cell's LIF neuron (a spiking brain, brain.neurons='lif'; docs/spiking.md)",
-    "brain.place_cells_spikes",
-)
-"""Recorded by a spiking brain only (:func:`plus_maze_schema` adds it)."""
-
-
-def plus_maze_schema(circuit, steps: int | None = None, landmarks=None) -> Schema:
-    """:data:`RECORDING` completed for one experiment: the populations of the brain's
+def plus_maze_schema(circuit, steps: int | None = None, landmarks=None, brain=()) -> Schema:
+    """:data:`RECORDING` completed for one experiment: the variables the ``brain``'s areas
+    record (:meth:`~neurorat.models.rat.brain.RatBrain.records`), the populations of its
     ``circuit`` (and its unit dims' sizes and labels), ``steps`` control steps and the names of
     the maze's ``landmarks``."""
-    schema = RECORDING.with_circuit(circuit).extended(variables=spike_count_variables(circuit))
-    if any(spec.spiking for spec in circuit.populations.values()):  # a spiking brain
-        schema = schema.extended(variables=[PLACE_CELL_SPIKES])
+    schema = RECORDING.with_circuit(circuit).extended(
+        variables=(*brain, *spike_count_variables(circuit))
+    )
     dims = []
     if steps is not None:
         dims.append(Dim("time", "", size=int(steps)))
@@ -229,10 +184,11 @@ def default_plus_maze_schema() -> Schema:
     """:func:`plus_maze_schema` of the default experiment (the paper's protocol, the default
     brain and the replication's maze); builds the circuit, compiles nothing."""
     from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol, maze_for_brain
-    from neurorat.models.rat.brain import BrainConfig, brain_circuit
+    from neurorat.models.rat.anatomy import brain_circuit, brain_records
 
     landmarks = [lm.name for lm in maze_for_brain().landmarks]
-    return plus_maze_schema(brain_circuit(BrainConfig()), PlusMazeProtocol().total, landmarks)
+    return plus_maze_schema(brain_circuit(), PlusMazeProtocol().total, landmarks,
+                            brain_records())  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------- metrics

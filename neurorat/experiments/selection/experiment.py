@@ -22,7 +22,7 @@ from neurorat.analysis.selection import (
     resting_level,
     selected,
 )
-from neurorat.circuits.resolution import resolve_lesion
+from neurorat.circuits.resolution import ResolvedLesion, resolve_lesion
 from neurorat.models.gpr import basal_ganglia
 from neurorat.recordings.netcdf import json_attr
 from neurorat.recordings.schema import Attr, Dim, Schema, Variable
@@ -322,6 +322,8 @@ def _resolve(circuit, lesion, conditions, steps: int, dt: float, what: str):
     the run before simulating."""
 
     def one(x):
+        if isinstance(x, ResolvedLesion):  # resolved once already (a study's): reused
+            return x.reused(circuit, dt, steps=steps, what=what)
         return resolve_lesion(x, circuit, dt, steps=steps, what=what)
 
     if conditions is None:

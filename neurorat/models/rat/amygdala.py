@@ -14,10 +14,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax.numpy as jnp
+import numpy as np
 
 from neurorat.circuits.plasticity.reward_max import RewardMax
+from neurorat.models.rat.area import Area, AreaStep, Gate, register
+from neurorat.models.rat.sensory import N_SECTORS, pool_sectors, relay
 from neurorat.parameters import field, parameter_set
+from neurorat.recordings.schema import Variable
 
 
 @parameter_set
@@ -54,22 +60,90 @@ def association_rule() -> RewardMax:
     return RewardMax(active_fraction=0.5)
 
 
-def reward_strength(params: AmygdalaParams, reward, gain):
-    """The rule's third factor: the reward sensed this step times the amygdala's output ``gain``
-    (a silenced amygdala learns nothing), in units of ``reward_max``."""
-    return (reward * gain) / params.reward_max
+def reward_strength(params: AmygdalaParams, reward):
+    """The rule's third factor: the reward sensed this step (as the amygdala senses it: a
+    silenced amygdala senses, and learns, nothing), in units of ``reward_max``."""
+    return reward / params.reward_max
 
 
-def stimulus_values(params: AmygdalaParams, place_value, stim, recognition, gain, perceived=1.0):
+def stimulus_values(params: AmygdalaParams, place_value, stim, recognition, perceived=1.0):
     """Value (5,) of each visible stimulus: pre-conditioned light value plus the value of the
-    place it is best recognised at (max over places of recognition x place value;
-    ``place_value`` (N,): the weights of :data:`PLACE_VALUE` as the amygdala reads them,
-    lesion gain applied; ``recognition`` (5, N), scaled by the hippocampal output ``gain``: a
-    silenced hippocampus recognises nothing), times how strongly the stimulus is perceived
-    (``perceived`` (5,) in [0, 1]: its normalised visual salience, the 'number of pixels'),
-    so a panel seen only as a sliver past a corner carries little of its value."""
-    place = gain * params.place_gain * jnp.max(recognition * place_value[None, :], axis=-1)
+    place it is best recognised at (``place_gain`` times the max over places of recognition x
+    place value; ``place_value`` (N,): the weights of :data:`PLACE_VALUE` as the amygdala reads
+    them, lesion gain applied; ``recognition`` (5, N)), times how strongly the stimulus is
+    perceived (``perceived`` (5,) in [0, 1]: its normalised visual salience, the 'number of
+    pixels'), so a panel seen only as a sliver past a corner carries little of its value. In
+    the brain ``place_gain`` is the weight of the hippocampus's contribution, scaled by the
+    place cells' gain (a silenced hippocampus recognises nothing)."""
+    place = params.place_gain * jnp.max(recognition * place_value[None, :], axis=-1)
     centre = jnp.arange(stim.lit.shape[-1]) == stim.lit.shape[-1] - 1  # selects, not scatters
     base = jnp.where(centre, params.centre_value, params.lit_value)
     lit = stim.visible & stim.lit
     return jnp.where(lit, (base + jnp.where(centre, 0.0, place)) * perceived, 0.0)
+
+
+# --------------------------------------------------------------------------------- the area
+T = ("time",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Amygdala(Area):
+    """Values of the stimuli in view and of places: the populations ``amygdala`` (values by
+    direction sector) and ``place_reward`` (the value of the place the rat is at), and the
+    plastic projection :data:`PLACE_VALUE`. The place cells carry the hippocampus's
+    contribution (their gain scales ``place_gain``); the reward the amygdala senses is scaled by
+    its own gain (a silenced amygdala learns nothing)."""
+
+    name: str = "amygdala"
+    gates: tuple = (
+        Gate("param", "place_gain", "place_cells"),
+        Gate("in", "reward_sensed", "amygdala"),
+    )
+    records: tuple = (
+        Variable("learnt_place_value", T + ("cell",), "1",
+                 "the weights of the plastic projection place_cells->amygdala after the step "
+                 "(the value learnt for each place so far)", "float32",
+                 "brain.learnt_place_value"),
+        Variable("place_value", ("cell",), "1", "the value the amygdala associated with each "
+                 "place: the learnt weights of the plastic projection place_cells->amygdala at "
+                 "the end of the run", "float32", "final.place_value", "always"),
+    )  # fmt: skip
+    params = AmygdalaParams
+
+
+@register(Amygdala)
+class AmygdalaStep(AreaStep):
+    """The amygdala's populations and the place-value association; the values of the stimuli
+    in view before the circuit, the reward strength for the learning phase."""
+
+    learning_inputs = ("reward_size",)
+
+    def circuit(self, c) -> None:
+        """Inputs ``value`` (by sector) and ``reward_size`` (the learning rule's third factor);
+        populations ``amygdala`` and ``place_reward``; the place-value association
+        :data:`PLACE_VALUE` (Koene et al. 2.1), learnt from reward."""
+        n = self.config.capacity
+        c.add_input("value", N_SECTORS, dim="sector")
+        c.add_input("reward_size", 1, dim="value_unit")
+        c.add_population("amygdala", relay(N_SECTORS), area="amygdala", dim="sector")
+        c.add_population("place_reward", relay(1), area="amygdala", dim="value_unit")
+        c.connect("value", "amygdala", 1.0)
+        c.connect("place_cells", "place_reward", pattern=np.zeros((1, n)), name=PLACE_VALUE,
+                  rule=association_rule(), modulator="reward_size")  # fmt: skip
+
+    def sense(self, params, state, signals, lesioned, key):
+        """The values of the stimuli in view (from the learnt place values as the lesioned
+        projection carries them), pooled into sectors, and the reward strength."""
+        p, stim = params["amygdala"], signals["stimuli"]
+        place_value = lesioned.weights(PLACE_VALUE)[..., 0, :]
+        values = stimulus_values(p, place_value, stim, signals["recognition"],
+                                 signals["perceived"])  # fmt: skip
+        return state, {
+            "values": values,
+            "value": pool_sectors(stim.direction, values),
+            "reward_size": reward_strength(p, signals["reward_sensed"])[None],
+        }
+
+    def act(self, params, state, signals, lesioned, key):
+        """The place values learnt so far (recorded)."""
+        return state, {"learnt_place_value": lesioned.memory(PLACE_VALUE)[..., 0, :]}

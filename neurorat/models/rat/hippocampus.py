@@ -29,17 +29,28 @@ their spikes are recorded (``place_cells_spikes``) for electrophysiology.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from neurorat._core.modules import pytree_dataclass
 from neurorat.circuits.plasticity import Imprint, Recruitment
+from neurorat.models.rat.area import Area, AreaStep, Gate, register
+from neurorat.models.rat.sensory import (
+    PathIntegration,
+    align_to_landmarks,
+    integrate_path,
+    relay,
+    start_path_integration,
+)
 from neurorat.parameters import field, parameter_set
 from neurorat.populations import LIF, LIFState
 from neurorat.populations.lif import integrate_and_fire
 from neurorat.populations.lif_pool import REFRACTORY, TAU_M
+from neurorat.recordings.schema import Variable
 
 _NONE_GIVEN = "our choice: Koene et al. give no thresholds"
 
@@ -263,3 +274,158 @@ def fire_place_cells(
     are this step's (0/1 per cell). ``dt`` should be the spiking step (0.1 ms): at the rate
     brain's 10 ms a spike train of 20 spikes/s is not resolved."""
     return integrate_and_fire(neurons, state, place_cell_drive(neurons, output, peak_rate), dt)
+
+
+# --------------------------------------------------------------------------------- the area
+T = ("time",)
+
+PLACE_SPIKES = "place_cells_spikes"
+"""The record of the place cells' spikes in a spiking brain: each cell's spike count over the
+control step (:func:`fire_place_cells`)."""
+
+PLACE_CELL_SPIKES = Variable(
+    PLACE_SPIKES, T + ("cell",), "spikes",
+    "spike count over the control step of each place cell's LIF neuron (a spiking brain, "
+    "brain.neurons='lif'; docs/spiking.md)", "float32", f"brain.{PLACE_SPIKES}",
+)  # fmt: skip
+"""Recorded by a spiking brain only."""
+
+
+@pytree_dataclass
+class HippocampusState:
+    """The hippocampus between control steps: the path-integration estimate it corrects
+    (:class:`~neurorat.models.rat.sensory.PathIntegration`), the place map
+    (:class:`HippocampalState`) and, in a spiking brain, the place cells' spiking neurons
+    (``None`` with rate units)."""
+
+    path_integration: PathIntegration
+    map: HippocampalState
+    place_neurons: LIFState | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Hippocampus(Area):
+    """The place cells, their recruitment and place-stimulus associations (plastic projections
+    of the circuit), path integration with drift correction, and distal place recognition; a
+    stored association is read as the projection :data:`PLACE_STIMULUS` carries it (its gain
+    scales the recognition)."""
+
+    name: str = "hippocampus"
+    gates: tuple = (Gate("out", "recognition", PLACE_STIMULUS),)
+    records: tuple = (
+        Variable("recruited", T, "", "a place cell was recruited this step", "bool",
+                 "brain.recruited", "always"),
+        Variable("corrected", T, "", "path integration was reset by a place-cell match (drift "
+                 "correction)", "bool", "brain.corrected", "always"),
+        Variable("pi_position", T + ("xy",), "m", "path-integration estimate of position "
+                 "(path-integration frame)", "float32", "brain.pi_position"),
+        Variable("pi_heading", T, "rad", "path-integration heading", "float32",
+                 "brain.pi_heading"),
+        Variable("place_recruited_at", ("cell",), "",
+                 "control step at which each slot was recruited (negative: never)", "int32",
+                 "final.areas.hippocampus.map.recruited_at", "always"),
+        Variable("place_estimate", ("cell", "xy"), "m",
+                 "the place stored with each cell (path-integration frame)", "float32",
+                 "final.areas.hippocampus.map.place", "always"),
+        Variable("place_has_stimulus", ("cell",), "",
+                 "the cell stores a place-stimulus association", "bool", "final.has_stimulus",
+                 "always"),
+        Variable("place_stimulus", ("cell", "code"), "1", "the landmark code of the stimulus "
+                 "associated with each place: the learnt weights of the plastic projection "
+                 "stimulus_ahead->place_cells at the end of the run (zeros: none)", "float32",
+                 "final.place_stimulus", "always"),
+    )  # fmt: skip
+    noisy: bool = True
+    params = HippocampalParams
+
+
+@register(Hippocampus)
+class HippocampusStep(AreaStep):
+    """The place-cell layer and its plastic projections; path integration (from the sensed
+    odometry and gyroscope, aligned to the landmarks), distal recognition and the stimulus
+    ahead before the circuit; the map's bookkeeping and drift correction after it."""
+
+    learning_inputs = ("stimulus_ahead",)
+
+    def __init__(self, area, config, robot):
+        super().__init__(area, config, robot)
+        self.spiking = config.neurons != "rate"
+        self.neurons = place_cell_neurons(config.capacity) if self.spiking else None
+        """The place cells' spiking neurons (a spiking brain; ``None`` with rate units): they
+        observe the place cells, and their spikes are recorded as ``place_cells_spikes``."""
+
+    def records(self) -> tuple:
+        """The area's variables, and the place cells' spikes in a spiking brain."""
+        return (*self.area.records, PLACE_CELL_SPIKES) if self.spiking else self.area.records
+
+    def circuit(self, c) -> None:
+        """The place cells, reading the parahippocampal configuration through
+        :data:`PLACE_MAP` (a Gaussian match of the stored configurations, one row per cell; a
+        configuration matching none recruits a new cell in the learning phase), and
+        :data:`PLACE_STIMULUS`: the code of the stimulus the rat stands at stored with the most
+        active place cell (the gate, read as the modulator); the weights are a memory the
+        hippocampus reads to recognise stimuli seen from afar, so the projection drives nothing
+        (``"stored"``)."""
+        n = self.config.capacity
+        defaults = HippocampalParams(capacity=n)
+        c.add_population("place_cells", relay(n), area="hippocampus", dim="cell")
+        c.connect(
+            "place_configuration", "place_cells", pattern=np.zeros((n, 4)), name=PLACE_MAP,
+            rule=recruitment_rule(defaults), transfer="gaussian_match",
+            width=HippocampalParams().place_width,
+        )  # fmt: skip
+        c.connect(
+            "stimulus_ahead", "place_cells", pattern=np.zeros((n, 4)), name=PLACE_STIMULUS,
+            rule=association_rule(defaults), modulator="place_cells", transfer="stored",
+        )  # fmt: skip
+
+    def rules(self, params) -> dict:
+        """Recruitment and association read the hippocampal thresholds of this run."""
+        p = params["hippocampus"]
+        return {PLACE_MAP: recruitment_rule(p), PLACE_STIMULUS: association_rule(p)}
+
+    def initial_state(self) -> HippocampusState:
+        """Path integration at the origin, no place cell recruited yet (and a spiking brain's
+        place-cell neurons at rest)."""
+        return HippocampusState(
+            start_path_integration(),
+            empty_map(HippocampalParams(capacity=self.config.capacity)),
+            None if self.neurons is None else self.neurons.initial_state(),
+        )
+
+    def sense(self, params, state, signals, lesioned, key):
+        """Path integration over this step, the recognition of the stimuli in view (gated by
+        :data:`PLACE_STIMULUS`) and the code of the stimulus ahead (for the learning phase)."""
+        obs, p = signals["obs"], params["hippocampus"]
+        pi = integrate_path(params["sensory"], state.path_integration, obs.odometry, obs.gyro,
+                            self.config.control_dt, self.robot.wheel_radius, key)  # fmt: skip
+        pi = align_to_landmarks(pi, obs.vision)
+        codes, valid = signals["stimulus_codes"], signals["stimulus_codes_valid"]
+        recognition = distal_recognition(p, lesioned.memory(PLACE_STIMULUS), codes, valid)
+        ahead = stimulus_ahead(p, codes, valid, signals["stimuli"])
+        state = dataclasses.replace(state, path_integration=pi)
+        return state, {"recognition": recognition, "stimulus_ahead": ahead}
+
+    def substep(self, params, state, outputs, dt):
+        """A spiking brain's place-cell neurons, driven by this circuit step's (lesioned)
+        place-cell output; their spikes are counted over the control step."""
+        neurons = fire_place_cells(self.neurons, state.place_neurons, outputs["place_cells"],
+                                   params["hippocampus"].peak_rate, dt)  # fmt: skip
+        return dataclasses.replace(state, place_neurons=neurons), {PLACE_SPIKES: neurons.spikes}
+
+    def act(self, params, state, signals, lesioned, key):
+        """The place of a newly recruited cell and drift correction, from the stored
+        configurations after learning and the (lesioned) place cells."""
+        pi = state.path_integration
+        place_map, position, recruited, corrected = map_place(
+            params["hippocampus"], state.map, lesioned.memory(PLACE_MAP), signals["place_valid"],
+            signals["place_cells"], pi.position, signals["control_step"],
+        )  # fmt: skip
+        pi = PathIntegration(position, pi.heading, pi.aligned)
+        state = dataclasses.replace(state, path_integration=pi, map=place_map)
+        return state, {
+            "recruited": recruited,
+            "corrected": corrected,
+            "pi_position": pi.position,
+            "pi_heading": pi.heading,
+        }

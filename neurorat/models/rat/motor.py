@@ -13,16 +13,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 
 from neurorat._core.modules import pytree_dataclass
+from neurorat._core.sorting import argsort
 from neurorat.analysis.selection import CLOSELY_FOUGHT_FRACTION, DISINHIBITION_FRACTION
+from neurorat.models.rat.area import Area, AreaStep, register
+from neurorat.models.rat.basal_ganglia import FIXED_ACTIONS
 from neurorat.models.rat.modes import MotorMode
+from neurorat.models.rat.sensory import sector_of
 from neurorat.parameters import field, parameter_set
+from neurorat.recordings.schema import Variable
 
-#: The dorsal basal ganglia's fixed action patterns (Koene et al., sec. 2.1), in channel order.
-FIXED_ACTIONS = ("avoid_right_wall", "avoid_left_wall", "avoid_front_wall", "consume")
 CONSUME = FIXED_ACTIONS.index("consume")
 
 
@@ -197,3 +202,75 @@ def act(
         ),
     )
     return command, MotorState(restlessness, turn_left, sign, fap_left, which), clean, mode
+
+
+# --------------------------------------------------------------------------------- the area
+T = ("time",)
+_MODES = ", ".join(f"{m.value}: {m.label}" for m in MotorMode)
+
+
+@dataclasses.dataclass(frozen=True)
+class Motor(Area):
+    """Motor processing: what the basal ganglia select (dis-inhibition of their output nuclei
+    below ``disinhibition`` times the resting level) turned into wheel speeds; restlessness and
+    random turns on indecision."""
+
+    name: str = "motor"
+    records: tuple = (
+        Variable("wheels", T + ("wheel",), "rad/s", "wheel speed commands", "float32",
+                 "brain.wheels", "always"),
+        Variable("mode", T, "", f"motor mode ({_MODES}; labels in attr mode_labels)", "int32",
+                 "brain.mode", "always"),
+        Variable("clean_selection", T, "", "exactly one action selected", "bool",
+                 "brain.clean_selection", "always"),
+        Variable("closely_fought", T, "",
+                 "the runner-up ventral channel was also nearly dis-inhibited", "bool",
+                 "brain.closely_fought", "always"),
+        Variable("dorsal_selected", T + ("dorsal_channel",), "", "dis-inhibited dorsal channels",
+                 "bool", "brain.dorsal_selected"),
+        Variable("ventral_selected", T + ("sector",), "", "dis-inhibited orienting sectors",
+                 "bool", "brain.ventral_selected"),
+        Variable("restlessness", T, "s", "accumulated indecision", "float32",
+                 "brain.restlessness"),
+    )  # fmt: skip
+    noisy: bool = True
+    params = MotorParams
+
+
+@register(Motor)
+class MotorStep(AreaStep):
+    """Selection from the output nuclei, the orienting command and the wheels, after the
+    circuit."""
+
+    def initial_state(self) -> MotorState:
+        """Calm: no restlessness, nothing under way."""
+        return calm()
+
+    def act(self, params, state, signals, lesioned, key):
+        """Selection is dis-inhibition of the output nuclei; the orienting command from the
+        stimuli released by the ventral loop; the wheels."""
+        p, stim, robot = params["motor"], signals["stimuli"], self.robot
+        gpi_d, gpi_v = signals["dorsal.gpi"], signals["ventral.gpi"]
+        rest_d, rest_v = signals["rest_dorsal"], signals["rest_ventral"]
+        theta_d = p.disinhibition * rest_d
+        theta_v = p.disinhibition * rest_v
+        dorsal_selected = gpi_d < theta_d
+        ventral_selected = (gpi_v < theta_v)[:-1]
+        release = jnp.clip((theta_v - gpi_v) / theta_v, 0.0, 1.0)[:-1]
+        runner_up = argsort(-signals["ventral_salience"])[1]
+        closely_fought = gpi_v[runner_up] < p.closely_fought * rest_v[runner_up]
+        stim_release = release[sector_of(stim.direction)] * stim.visible
+        values, innate = signals["values"], signals["innate"]
+        orienting = orienting_command(p, stim.direction, signals["perceived"],
+                                      stim_release * (values + innate > 0), robot)  # fmt: skip
+        wheels, state, clean, mode = act(p, state, dorsal_selected, ventral_selected, orienting,
+                                         self.config.control_dt, key, robot.max_wheel_speed)  # fmt: skip
+        return state, {
+            "wheels": wheels,
+            "mode": mode,
+            "clean_selection": clean,
+            "closely_fought": closely_fought,
+            "dorsal_selected": dorsal_selected,
+            "ventral_selected": ventral_selected,
+            "restlessness": state.restlessness,
+        }

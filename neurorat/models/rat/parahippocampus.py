@@ -14,9 +14,12 @@ between the external landmarks and each visual object in the maze." Two codes ar
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 
+from neurorat.models.rat.area import Area, AreaStep, register
 from neurorat.parameters import field, parameter_set
 
 
@@ -54,3 +57,38 @@ def place_code(params: ParahippocampalParams, vision):
         ]
     )
     return code, jnp.all(vision.landmark_visible)
+
+
+# --------------------------------------------------------------------------------- the area
+@dataclasses.dataclass(frozen=True)
+class Parahippocampus(Area):
+    """The parahippocampal codes, computed from vision (Koene et al. 2.1): the circuit inputs
+    ``place_configuration`` (the landmark configuration seen from here) and ``stimulus_ahead``
+    (the landmark code of the stimulus the rat stands at; set by the hippocampus for the
+    learning phase)."""
+
+    name: str = "parahippocampus"
+    params = ParahippocampalParams
+
+
+@register(Parahippocampus)
+class ParahippocampusStep(AreaStep):
+    """The place configuration and the stimuli's landmark codes, each step."""
+
+    def circuit(self, c) -> None:
+        """The inputs ``place_configuration`` and ``stimulus_ahead`` (area parahippocampus)."""
+        c.add_input("place_configuration", 4, dim="configuration", area="parahippocampus")
+        c.add_input("stimulus_ahead", 4, dim="code", area="parahippocampus")
+
+    def sense(self, params, state, signals, lesioned, key):
+        """The place configuration (zero where a landmark is hidden) and the codes of the
+        stimuli in view."""
+        vision, stim = signals["obs"].vision, signals["stimuli"]
+        code, valid = place_code(params["parahippocampus"], vision)
+        codes, code_valid = stimulus_code(vision, stim.direction, stim.visible)
+        return state, {
+            "place_valid": valid,
+            "stimulus_codes": codes,
+            "stimulus_codes_valid": code_valid,
+            "place_configuration": jnp.where(valid, code, 0.0),
+        }

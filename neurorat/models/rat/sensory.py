@@ -9,13 +9,17 @@ charge.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
 import jax.numpy as jnp
 
 from neurorat._core.modules import pytree_dataclass
+from neurorat.models.rat.area import Area, AreaStep, register
 from neurorat.parameters import field, parameter_set
+from neurorat.populations import LeakyIntegrator, Ramp
+from neurorat.recordings.schema import Variable
 
 N_SECTORS = 8
 #: The ventral basal ganglia's eight egocentric direction sectors, counter-clockwise from ahead
@@ -198,3 +202,74 @@ def align_to_landmarks(pi: PathIntegration, vision) -> PathIntegration:
 
 def _wrap(angle):
     return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
+
+
+# --------------------------------------------------------------------------------- the area
+WHISKERS = ("left", "right", "front")
+"""The whisker groups, in the order of the touch salience."""
+
+T = ("time",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensory(Area):
+    """Sensory processing: touch, taste and vision relays of the circuit, and the saliences
+    that drive them (the area's parameters: :class:`SensoryParams`)."""
+
+    name: str = "sensory"
+    records: tuple = (
+        Variable("reward_sensed", T, "1", "the change in battery charge the brain sensed",
+                 "float32", "brain.reward_sensed"),
+        Variable("landmark_occluded", T, "", "a landmark is hidden behind a wall", "bool",
+                 "brain.landmark_occluded", "always"),
+    )  # fmt: skip
+    params = SensoryParams
+
+
+@register(Sensory)
+class SensoryStep(AreaStep):
+    """The sensory relays (``touch``, ``taste``, ``vision``) and their inputs; each step, the
+    stimuli in view, the reward sensed (the change in battery charge) and the saliences."""
+
+    def circuit(self, c) -> None:
+        """Inputs ``whiskers``, ``reward``, ``visual_salience``; relays ``touch``, ``taste``
+        (lingering ~0.5 s after a reward: the feeding impulse that holds the rat at the food)
+        and ``vision``."""
+        c.add_input("whiskers", 3, dim="whisker", coords=WHISKERS)
+        c.add_input("reward", 1, dim="taste_unit")
+        c.add_input("visual_salience", N_SECTORS, dim="sector", coords=SECTORS)
+        c.add_population("touch", relay(3), area="sensory", dim="whisker")
+        c.add_population("taste", relay(1, tau=0.5), area="sensory", dim="taste_unit")
+        c.add_population("vision", relay(N_SECTORS), area="sensory", dim="sector")
+        c.connect("whiskers", "touch", 1.0)
+        c.connect("reward", "taste", 10.0)
+        c.connect("visual_salience", "vision", 1.0)
+
+    def initial_state(self):
+        """The last battery reading (to sense its change): none yet."""
+        return jnp.zeros(())
+
+    def sense(self, params, battery, signals, lesioned, key):
+        """The stimuli in view, their perceived size and innate salience, the reward sensed,
+        and the relays' inputs."""
+        obs, p = signals["obs"], params["sensory"]
+        vision = obs.vision
+        stim = stimuli(vision)
+        reward = obs.battery - battery
+        innate = innate_salience(p, stim, obs.centre_floor)
+        return obs.battery, {
+            "stimuli": stim,
+            "reward_sensed": reward,
+            "perceived": visual_salience(p, stim.size),
+            "innate": innate,
+            "landmark_occluded": ~jnp.all(vision.landmark_visible),
+            "whiskers": touch_salience(obs.whiskers),
+            "reward": reward_salience(p, reward)[None],
+            "visual_salience": pool_sectors(stim.direction, innate),
+        }
+
+
+def relay(n: int, tau: float = 0.01) -> LeakyIntegrator:
+    """A fast relay population (``tau`` 10 ms: it settles within one control step), output
+    clipped to [0, 1]."""
+    return LeakyIntegrator(n, tau=tau, output=Ramp(0.0, 1.0))

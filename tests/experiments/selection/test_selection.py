@@ -14,6 +14,7 @@ from neurorat.analysis.selection import (
     resting_level,
     selected,
 )
+from neurorat.experiments.calibration import simulated_rest
 from neurorat.experiments.selection.experiment import (
     efficiency_sweep,
     format_phase_table,
@@ -90,7 +91,7 @@ def test_closely_fought_uses_the_runner_up():
 
 def test_resting_level_from_circuit_equals_first_phase(intact):
     rest_rec = resting_level(intact.gpi)
-    rest_sim = resting_level(basal_ganglia(6), duration=1.0)
+    rest_sim = simulated_rest(basal_ganglia(6), duration=1.0)
     np.testing.assert_allclose(rest_rec.values, rest_sim.values, atol=1e-6)
     np.testing.assert_allclose(resting_level(intact.gpi, until=1.0), rest_rec)
     with pytest.raises(ValueError, match="until="):

@@ -1,6 +1,7 @@
 """Brain modules one by one: sensory pooling, path integration, parahippocampal invariance,
 place-cell recruitment and drift correction, amygdala learning, motor selection logic."""
 
+import dataclasses
 import math
 
 import jax
@@ -139,7 +140,7 @@ def test_amygdala_associates_reward_size_with_active_places():
     rule = amy.association_rule()
 
     def learn(weights, reward, cells):
-        m = amy.reward_strength(p, jnp.asarray(reward), 1.0)[None]
+        m = amy.reward_strength(p, jnp.asarray(reward))[None]
         return rule.update(weights, cells, None, m, 0.01, ())[0]
 
     weights = jnp.zeros((1, 4))
@@ -151,9 +152,10 @@ def test_amygdala_associates_reward_size_with_active_places():
     weights = learn(weights, 7.0, jnp.array([0.0, 0.0, 0.0, 1.0]))
     assert float(weights[0, 3]) == pytest.approx(1.0)
     np.testing.assert_allclose(weights[0, :2], [0.5, 0.3], atol=1e-6)  # the max is kept
-    # a silenced amygdala (gain 0) learns nothing
+    # a silenced amygdala senses no reward (the brain's gate scales it by the amygdala's gain,
+    # tests/models/rat/test_areas.py): it learns nothing
     assert float(learn(jnp.zeros((1, 4)), 7.0, cells).sum()) > 0
-    m = amy.reward_strength(p, jnp.asarray(7.0), 0.0)[None]
+    m = amy.reward_strength(p, 0.0 * jnp.asarray(7.0))[None]
     assert float(rule.update(jnp.zeros((1, 4)), cells, None, m, 0.01, ())[0].sum()) == 0.0
     state = weights[0]
     # a lit stimulus recognised at place 3 gets the largest value; an unlit one none
@@ -161,10 +163,11 @@ def test_amygdala_associates_reward_size_with_active_places():
         jnp.zeros(5), jnp.ones(5), jnp.ones(5, bool), jnp.array([True, True, False, False, True])
     )
     recognition = jnp.zeros((5, 4)).at[0, 3].set(1.0).at[1, 0].set(1.0).at[2, 3].set(1.0)
-    values = amy.stimulus_values(p, state, stim, recognition, 1.0)
+    values = amy.stimulus_values(p, state, stim, recognition)
     assert float(values[0]) > float(values[1]) > 0 and float(values[2]) == 0.0
-    silenced = amy.stimulus_values(p, state, stim, recognition, 0.0)
-    assert float(silenced[0]) == pytest.approx(p.lit_value)  # hippocampus lesion: light only
+    # a silenced hippocampus: the place cells' gain (0) scales place_gain, light only
+    silenced = amy.stimulus_values(dataclasses.replace(p, place_gain=0.0), state, stim, recognition)
+    assert float(silenced[0]) == pytest.approx(p.lit_value)
 
 
 def test_motor_clean_selection_rules():

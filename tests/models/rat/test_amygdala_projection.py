@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from neurorat.circuits.plasticity import RewardMax
+from neurorat.experiments.calibration import calibrated
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
 from neurorat.models.rat import RatBrain
@@ -22,7 +23,7 @@ SEED = 2  # a development seed that learns inside WINDOW (at step 4939)
 
 
 def test_the_association_is_a_plastic_projection_of_the_brain():
-    brain = RatBrain()
+    brain = calibrated(RatBrain())
     p = brain.circuit.projections[amy.PLACE_VALUE]
     assert (p.source, p.modulator) == ("place_cells", "reward_size")
     assert isinstance(p.rule, RewardMax) and p.plastic

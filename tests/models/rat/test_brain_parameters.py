@@ -10,11 +10,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import neurorat.experiments.calibration as calibration
 import neurorat.models.rat.brain as brain_module
+from neurorat.experiments.calibration import calibrated
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 from neurorat.lesion import Lesion, LesionError
 from neurorat.models.rat import RatBrain, motor
-from neurorat.models.rat.brain import MODULES, BrainConfig, brain_parameters
+from neurorat.models.rat.anatomy import RAT_AREAS, area_parameters
+from neurorat.models.rat.conditions import BrainConfig, brain_parameters
 from neurorat.models.rat.hippocampus import HippocampalParams
 from neurorat.parameters import ParameterError
 from neurorat.studies.protocols import _plus_maze_experiment
@@ -25,18 +28,18 @@ TINY_KEY = tuple(sorted({**TINY, "pretraining_rewards": False}.items()))
 
 @pytest.fixture(scope="module")
 def brain():
-    return RatBrain(parameters={"motor.fap_duration": 0.5, "ventral.dopamine": 0.1})
+    return calibrated(RatBrain(parameters={"motor.fap_duration": 0.5, "ventral.dopamine": 0.1}))
 
 
 def test_bad_names_and_values_are_refused_before_the_brain_is_built(monkeypatch):
     space = brain_parameters()  # built here: the check itself needs the circuit's description
     monkeypatch.setattr(brain_module, "brain_parameters", lambda *a, **k: space)
-    monkeypatch.setattr(brain_module, "_resting_levels", pytest.fail)
+    monkeypatch.setattr(calibration, "resting_levels", pytest.fail)
     with pytest.raises(ParameterError, match="did you mean 'motor.fap_duration'"):
         RatBrain(parameters={"motor.fap_duraton": 0.5})
     with pytest.raises(ParameterError, match=r"outside the allowed range \(0, inf\)"):
         RatBrain(parameters={"hippocampus.place_width": -0.25})
-    with pytest.raises(ParameterError, match="unknown brain module 'motr'; did you mean 'motor'"):
+    with pytest.raises(ParameterError, match="unknown brain area 'motr'; did you mean 'motor'"):
         RatBrain(motr=motor.MotorParams())
     with pytest.raises(ParameterError, match="motor= must be a MotorParams"):
         RatBrain(motor={"fap_duration": 0.5})
@@ -77,7 +80,9 @@ def test_parameter_values_report_every_path_the_run_uses(brain):
 
 
 def test_static_parameters_rebuild_the_brain():
-    small = RatBrain(parameters={"hippocampus.capacity": 16, "brain.override_gain": 5.0})
+    small = calibrated(
+        RatBrain(parameters={"hippocampus.capacity": 16, "brain.override_gain": 5.0})
+    )
     assert small.config == BrainConfig(capacity=16, override_gain=5.0)
     assert small.circuit.populations["place_cells"].n == 16
     assert small.params().hippocampus.capacity == 16
@@ -113,10 +118,16 @@ def test_the_dopamine_of_one_basal_ganglia_changes_only_that_one(brain):
 
 def test_every_module_can_still_be_given_whole():
     given = motor.MotorParams(fap_duration=0.7)
-    brain = RatBrain(motor=given, parameters={"motor.forward": 0.2})
+    brain = calibrated(RatBrain(motor=given, parameters={"motor.forward": 0.2}))
     params = brain.params()
     assert params.motor.fap_duration == 0.7 and params.motor.forward == 0.2
-    assert set(MODULES) == {"sensory", "parahippocampus", "hippocampus", "amygdala", "motor"}
+    assert set(area_parameters(RAT_AREAS)) == {
+        "sensory",
+        "parahippocampus",
+        "hippocampus",
+        "amygdala",
+        "motor",
+    }
 
 
 def fap_runs(ds) -> list[int]:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from neurorat.circuits.plasticity import Recruitment
+from neurorat.experiments.calibration import calibrated
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 from neurorat.models.rat import RatBrain
 from neurorat.models.rat import hippocampus as hip
@@ -15,7 +16,7 @@ NO_MAP = f"learning({hip.PLACE_MAP})"
 
 
 def test_recruitment_is_a_plastic_projection_of_the_brain():
-    brain = RatBrain()
+    brain = calibrated(RatBrain())
     p = brain.circuit.projections[hip.PLACE_MAP]
     assert (p.source, p.target, p.transfer) == (
         "place_configuration",

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from neurorat.circuits import Imprint
+from neurorat.experiments.calibration import calibrated
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 from neurorat.models.rat import RatBrain
 from neurorat.models.rat import hippocampus as hip
@@ -15,7 +16,7 @@ NO_ASSOCIATION = f"learning({hip.PLACE_STIMULUS})"
 
 
 def test_the_associations_are_a_stored_plastic_projection_gated_by_the_place_cells():
-    brain = RatBrain()
+    brain = calibrated(RatBrain())
     p = brain.circuit.projections[hip.PLACE_STIMULUS]
     assert (p.source, p.target, p.transfer, p.modulator) == (
         "stimulus_ahead", "place_cells", "stored", "place_cells",

@@ -4,15 +4,12 @@ circuit stepping at 0.1 ms; and the rate rat unchanged by the option."""
 import numpy as np
 import pytest
 
+from neurorat.experiments.calibration import resting_levels
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 from neurorat.models.rat import BrainConfig
-from neurorat.models.rat.brain import (
-    TUNING_SEEDS,
-    _resting_levels,
-    brain_circuit,
-    circuit_substeps,
-    loop_circuit,
-)
+from neurorat.models.rat.anatomy import brain_circuit
+from neurorat.models.rat.basal_ganglia import TUNING_SEEDS, loop_circuit
+from neurorat.models.rat.config import circuit_substeps
 from neurorat.models.spiking_basal_ganglia import SPIKING_DT, error_bound
 from neurorat.parameters import ParameterError
 from neurorat.populations import LeakyIntegrator, LIFPool
@@ -87,9 +84,10 @@ def test_a_spiking_rat_steps_through_a_tiny_protocol_and_counts_spikes():
 
 @pytest.mark.slow
 def test_spiking_resting_levels_lie_within_the_pools_error_bound_of_the_rate_ones():
-    rate = _resting_levels(BrainConfig())
+    rate = resting_levels(BrainConfig())
     config = BrainConfig(neurons="lif", neurons_per_channel=100)
-    spiking = _resting_levels(config)
+    spiking = resting_levels(config)
+    rate, spiking = (rate.dorsal, rate.ventral), (spiking.dorsal, spiking.ventral)
     for loop, r, s in zip(TUNING_SEEDS, rate, spiking, strict=True):
         bound = error_bound(loop_circuit(config, loop))
         assert s.shape == r.shape
