@@ -82,7 +82,7 @@ def spiking_profile(args):
 
     from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
     from neurorat.models.rat import BrainConfig
-    from neurorat.runtime.recording import PlusMazeProtocol, Recording
+    from neurorat.runtime.recording import Recording
 
     third = max(1, args.steps // 3)
     config = BrainConfig(neurons="lif", neurons_per_channel=args.neurons_per_channel)
