@@ -133,14 +133,18 @@ def describe(ctx, circuit_name, variant, channels, lesions, out, fmt, neurons,
 def _export_neuroml(circuit, lesion, out: Path) -> None:
     """Write ``circuit`` (lesioned) as NeuroML 2; what NeuroML cannot express is a usage error."""
     try:
-        from neurorat.exchange.neuroml import definitions_path, to_neuroml
+        from neurorat.exchange.neuroml import definitions_path, simulation_path, to_neuroml
     except ImportError as error:
         raise click.UsageError(f"NeuroML export needs the exchange extra: {error}") from None
     try:
         to_neuroml(circuit, out, lesion=None if lesion.is_sham else lesion)
     except ValueError as error:
         raise click.BadParameter(str(error), param_hint="'--format neuroml'") from None
-    click.echo(f"NeuroML 2 written to {out} (LEMS definitions: {definitions_path(out)})", err=True)
+    click.echo(
+        f"NeuroML 2 written to {out} (LEMS definitions: {definitions_path(out)}; jNeuroML "
+        f"simulation: {simulation_path(out)})",
+        err=True,
+    )
 
 
 def _export_nir(circuit, lesion, out: Path) -> None:

@@ -61,13 +61,11 @@ SILENT_SYNAPSE = "silent_rate_synapse"
 RATE_SYNAPSE = "rate_synapse"
 """Ids of the pre- and postsynaptic components of every continuous connection."""
 
+
 _LEMS_NS = "http://www.neuroml.org/lems/0.7.6"
 
 COMPONENT_TYPES = """\
 <Lems>
-  <Dimension name="time" t="1"/>
-  <Unit symbol="s" dimension="time" power="0"/>
-
   <ComponentType name="neuroratOutputFunction"
       description="Output function of a rate unit: y = f(a) of the activation a of its unit">
     <Requirement name="a" dimension="none"/>
@@ -116,17 +114,21 @@ COMPONENT_TYPES = """\
     <Exposure name="i" dimension="none"/>
   </ComponentType>
   <ComponentType name="neuroratSilentRateSynapse" extends="neuroratRateCurrent"
-      description="Presynaptic end of a continuous connection: adds nothing to its unit (i = 0)">
+      description="Presynaptic end of a continuous connection: adds nothing to its unit (i = 0);
+                   its peer reads the unit's output y through it">
+    <Requirement name="y" dimension="none"/>
     <Dynamics>
       <DerivedVariable name="i" dimension="none" exposure="i" value="0"/>
     </Dynamics>
   </ComponentType>
   <ComponentType name="neuroratRateSynapse" extends="neuroratRateCurrent"
       description="Postsynaptic end of a continuous connection: i = weight * ypeer, ypeer
-                   the output y of the presynaptic unit (which the connection provides)">
+                   the output y of the presynaptic unit, read through the connection's other
+                   end (its peer, a neuroratSilentRateSynapse on the presynaptic unit)">
     <Property name="weight" dimension="none" defaultValue="1"/>
-    <Requirement name="ypeer" dimension="none"/>
+    <InstanceRequirement name="peer" type="neuroratRateCurrent"/>
     <Dynamics>
+      <DerivedVariable name="ypeer" dimension="none" select="peer/y"/>
       <DerivedVariable name="i" dimension="none" exposure="i" value="weight * ypeer"/>
     </Dynamics>
   </ComponentType>
@@ -137,6 +139,7 @@ COMPONENT_TYPES = """\
     <Parameter name="delay" dimension="time"/>
     <Parameter name="duration" dimension="time"/>
     <Parameter name="amplitude" dimension="none"/>
+    <EventPort name="in" direction="in"/>
     <Dynamics>
       <DerivedVariable name="c" dimension="none" value="ceil((t - delay) / duration)"/>
       <DerivedVariable name="i" dimension="none" exposure="i"
@@ -152,13 +155,13 @@ COMPONENT_TYPES = """\
     <Parameter name="initial" dimension="none"/>
     <Parameter name="lesionGain" dimension="none"/>
     <Child name="output" type="neuroratOutputFunction"/>
-    <Attachments name="inputs" type="neuroratRateCurrent"/>
+    <Attachments name="synapses" type="neuroratRateCurrent"/>
     <Exposure name="a" dimension="none"/>
     <Exposure name="u" dimension="none"/>
     <Exposure name="y" dimension="none"/>
     <Dynamics>
       <StateVariable name="a" dimension="none" exposure="a"/>
-      <DerivedVariable name="u" dimension="none" exposure="u" select="inputs[*]/i"
+      <DerivedVariable name="u" dimension="none" exposure="u" select="synapses[*]/i"
           reduce="add"/>
       <DerivedVariable name="f" dimension="none" select="output/y"/>
       <DerivedVariable name="y" dimension="none" exposure="y" value="lesionGain * f"/>
@@ -172,11 +175,17 @@ COMPONENT_TYPES = """\
       description="A circuit input unit: y = lesionGain x with x the sum of its inputs (e.g.
                    neuroratPulse components attached by explicitInput; 0 without any)">
     <Parameter name="lesionGain" dimension="none"/>
-    <Attachments name="inputs" type="neuroratRateCurrent"/>
+    <Attachments name="synapses" type="neuroratRateCurrent"/>
+    <EventPort name="out" direction="out"
+        description="never emits (t &lt; 0 never holds): NeuroML's explicitInput connects an
+                     input through an event connection, which needs a port at both ends"/>
     <Exposure name="y" dimension="none"/>
     <Dynamics>
-      <DerivedVariable name="x" dimension="none" select="inputs[*]/i" reduce="add"/>
+      <DerivedVariable name="x" dimension="none" select="synapses[*]/i" reduce="add"/>
       <DerivedVariable name="y" dimension="none" exposure="y" value="lesionGain * x"/>
+      <OnCondition test="t .lt. 0">
+        <EventOut port="out"/>
+      </OnCondition>
     </Dynamics>
   </ComponentType>
 </Lems>
@@ -237,9 +246,26 @@ def definitions_path(path) -> Path:
     return path.with_name(path.stem + DEFINITIONS_SUFFIX)
 
 
-def to_neuroml(circuit, path, *, lesion=None) -> Path:
-    """Write ``circuit`` (with ``lesion`` applied) as the NeuroML 2 document ``path`` (``.nml``)
-    and its LEMS definitions :func:`definitions_path` (``.lems.xml``); returns ``path``.
+def simulation_path(path) -> Path:
+    """The jNeuroML simulation file written next to the NeuroML document ``path``
+    (``bg.nml`` -> ``LEMS_bg.xml``)."""
+    path = Path(path)
+    return path.with_name(f"LEMS_{path.stem}.xml")
+
+
+def pylems_path(lems) -> Path:
+    """The flattened simulation for pylems written next to a jNeuroML simulation file
+    (``LEMS_selection.xml`` -> ``LEMS_selection.pylems.xml``)."""
+    lems = Path(lems)
+    return lems.with_name(lems.stem + ".pylems.xml")
+
+
+def to_neuroml(circuit, path, *, lesion=None, duration: float = 1.0, dt: float = 0.001) -> Path:
+    """Write ``circuit`` (with ``lesion`` applied) as the NeuroML 2 document ``path`` (``.nml``),
+    its LEMS definitions :func:`definitions_path` (``.lems.xml``) and a jNeuroML simulation
+    :func:`simulation_path` (``LEMS_<name>.xml``: ``duration`` seconds at time step ``dt``
+    without external input, every unit's output ``y`` written to ``<name>.dat``, which
+    ``pynml LEMS_<name>.xml -nogui`` runs as it is); returns ``path``.
 
     ``lesion`` is a :class:`~neurorat.Lesion` or its string form (``"stn=0.5+gpe->stn"``,
     ``"dopamine=0.05"``); it must hold for the whole run (no time window). Raises
@@ -247,29 +273,55 @@ def to_neuroml(circuit, path, *, lesion=None) -> Path:
     malformed or unknown lesion) before writing anything. See the module docstring for what the
     files hold.
     """
+    from neurorat.circuits.compiler import check_dt
+
     path = _nml_path(path)
-    _write(_export(circuit, lesion), path)
+    dt = check_dt(dt)
+    steps = _steps(duration, dt)
+    spec = _export(circuit, lesion)
+    _write(spec, path)
+    with atomic_path(simulation_path(path)) as tmp:
+        tmp.write_text(_native_simulation(path, spec, dt, steps, f"{path.stem}.dat"))
     return path
+
+
+def _steps(duration, dt) -> int:
+    try:
+        duration = float(duration)
+    except (TypeError, ValueError):
+        raise NeuroMLError(f"duration must be a number of seconds, got {duration!r}") from None
+    if not (np.isfinite(duration) and duration > 0):
+        raise NeuroMLError(f"duration must be a positive number of seconds, got {duration!r}")
+    steps = int(round(duration / dt))
+    if steps < 1:
+        raise NeuroMLError(f"duration {duration:g} s is shorter than one step of {dt:g} s")
+    return steps
 
 
 def write_lems_simulation(
     circuit, folder, inputs: Mapping, dt: float, *, lesion=None, name: str = "simulation"
 ) -> Path:
-    """Write ``circuit`` driven by ``inputs`` into ``folder`` and return the LEMS simulation
-    file to run (with :func:`run_lems`, or the ``pylems`` command from ``folder``).
+    """Write ``circuit`` driven by ``inputs`` into ``folder`` and return the jNeuroML simulation
+    file ``LEMS_<name>.xml`` (run it with :func:`run_jneuroml`, or ``pynml LEMS_<name>.xml
+    -nogui`` from ``folder``); the same simulation flattened for pylems is written next to it as
+    :func:`pylems_path` (``LEMS_<name>.pylems.xml``; run it with :func:`run_lems`).
 
     ``inputs`` maps circuit input names to arrays ``(steps, size)``, sample ``k`` being the
     input over step ``k`` (from ``k dt`` to ``(k + 1) dt``), as for :func:`neurorat.simulate`;
     inputs not given are zero. Writes ``circuit.nml`` and ``circuit.lems.xml`` (as
     :func:`to_neuroml`, plus one ``neuroratPulse`` per run of constant nonzero input of a
-    unit, attached by ``explicitInput``) and ``LEMS_<name>.xml``: the flattened form of those
-    two files (module docstring) with a ``Simulation`` of time step ``dt`` over the inputs'
-    steps, recording every unit's output ``y`` (columns ``<population>_<unit>``, written to
-    ``<name>.dat`` by the ``pylems`` command). Pulses start and end half a step off the time
-    grid, so a simulator that sums ``dt`` in floating point switches on the intended step. A
-    population's sample at ``t`` is its output after ``t / dt`` steps (the sample neurorat labels
-    ``t``); an input's sample at ``t`` is its value over the step from ``t`` (neurorat labels it by
-    the step's end, ``t + dt``)."""
+    unit, attached by ``explicitInput``), ``LEMS_<name>.xml``: a ``Simulation`` of time step
+    ``dt`` over the inputs' steps that includes NeuroML's core types and the two files and
+    records every unit's output ``y`` (columns ``<population>_<unit>``, written to
+    ``<name>.dat``), and its flattened form for pylems (module docstring). Pulses start and end
+    half a step off the time grid, so a simulator that sums ``dt`` in floating point switches
+    on the intended step.
+
+    Samples: in pylems a population's sample at ``t`` is its output after ``t / dt`` steps
+    (the sample neurorat labels ``t``); jNeuroML (jLEMS) writes a derived variable such as ``y``
+    as evaluated before the step's update, so its sample at ``t + dt`` is neurorat's at ``t``
+    (:func:`run_jneuroml` returns it so aligned). An input's sample at ``t`` is its value over
+    the step from ``t`` (neurorat labels it by the step's end, ``t + dt``)."""
     from neurorat._names import unknown_name_message
     from neurorat.circuits.compiler import check_dt
 
@@ -305,9 +357,12 @@ def write_lems_simulation(
         spec.pulses += _pulses(array, dt, spec.ids[key], len(spec.pulses))
     nml = folder / "circuit.nml"
     _write(spec, nml)
+    n_steps = steps.pop()
     lems = folder / f"LEMS_{name}.xml"
-    text = _flat_simulation(nml, dt, steps.pop(), f"{name}.dat")
     with atomic_path(lems) as tmp:
+        tmp.write_text(_native_simulation(nml, spec, dt, n_steps, f"{name}.dat"))
+    text = _flat_simulation(nml, dt, n_steps, f"{name}.dat")
+    with atomic_path(pylems_path(lems)) as tmp:
         tmp.write_text(text)
     return lems
 
@@ -369,6 +424,101 @@ def run_lems(path) -> dict[str, np.ndarray]:
     groups: dict[str, dict[int, np.ndarray]] = {}
     for name, values in columns.items():
         series = np.array([v for _, v in values], dtype=float)
+        base, _, index = name.rpartition("_")
+        if base and index.isdigit():
+            groups.setdefault(base, {})[int(index)] = series
+        else:
+            out[name] = series
+    for base, units in groups.items():
+        out[base] = np.stack([units[i] for i in sorted(units)], axis=1)
+    return out
+
+
+NEUROML_CORE_TYPES = (
+    "NeuroMLCoreDimensions.xml",
+    "Cells.xml",
+    "Networks.xml",
+    "Inputs.xml",
+    "Simulation.xml",
+)
+"""NeuroML's core LEMS files a jNeuroML simulation includes (jNeuroML finds them in its jar):
+the dimensions and units, and the network, population, projection, input and Simulation
+types the document uses."""
+
+
+def _native_simulation(nml: Path, spec, dt: float, steps: int, output_file: str) -> str:
+    """``LEMS_<name>.xml``: NeuroML's core types, the definitions and the document, and a
+    ``Simulation`` of ``steps`` steps plus one (jNeuroML runs while t < length, and writes derived
+    variables one step late, :func:`run_jneuroml`) recording every unit's ``y``."""
+    root = ET.Element("Lems", xmlns=_LEMS_NS)
+    root.append(
+        ET.Comment(
+            f" {spec.name!r} exported by neurorat; run it in jNeuroML with `pynml <this file> "
+            "-nogui`. Output columns: t, then <population>_<unit>, the output y of each unit. "
+            "jNeuroML writes y as evaluated before each step's update: the row at t + dt holds "
+            "the output after t / dt steps. "
+        )
+    )
+    ET.SubElement(root, "Target", component="simulation")
+    for core in NEUROML_CORE_TYPES:
+        ET.SubElement(root, "Include", file=core)
+    ET.SubElement(root, "Include", file=definitions_path(nml).name)
+    ET.SubElement(root, "Include", file=nml.name)
+    simulation = ET.SubElement(
+        root,
+        "Simulation",
+        id="simulation",
+        length=_number((steps + 1) * dt) + "s",  # jLEMS runs round(length / step) steps
+        step=_number(dt) + "s",
+        target="network",
+    )
+    output = ET.SubElement(simulation, "OutputFile", id="outputs", fileName=output_file)
+    for nid, _, size, *_ in spec.units:
+        for i in range(size):
+            ET.SubElement(
+                output, "OutputColumn", id=f"{nid}_{i}", quantity=f"{nid}/{i}/{nid}__unit/y"
+            )
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
+
+
+def run_jneuroml(path) -> dict[str, np.ndarray]:
+    """Run the LEMS simulation file ``path`` (:func:`to_neuroml`'s or
+    :func:`write_lems_simulation`'s ``LEMS_<name>.xml``) in jNeuroML, the NeuroML reference
+    simulator (the jar bundled with pyNeuroML; needs Java), and return its output as
+    :func:`run_lems` does: ``"t"`` and one ``(time, unit)`` array per population.
+
+    jNeuroML (jLEMS) writes a derived variable such as ``y`` as evaluated before each step's
+    state update, so its row at ``t + dt`` is the output after ``t / dt`` steps; the rows are
+    returned shifted by that one step (sample ``k``: the output after ``k`` steps, the sample
+    neurorat labels ``k dt``), and the simulation runs one step longer to keep the last one.
+    Raises :class:`NeuroMLError` if pyNeuroML is missing or jNeuroML fails."""
+    import shutil
+
+    path = Path(path).resolve()
+    try:
+        from pyneuroml import pynml
+    except ImportError:
+        raise ImportError("running jNeuroML needs pyNeuroML: pip install pyneuroml") from None
+    if shutil.which("java") is None:
+        raise NeuroMLError("jNeuroML needs Java (no 'java' on PATH)")
+    tree = ET.parse(path)
+    outputs = [e for e in tree.iter() if e.tag.rpartition("}")[2] == "OutputFile"]
+    if len(outputs) != 1:
+        raise NeuroMLError(f"{path} must write exactly one OutputFile, found {len(outputs)}")
+    columns = [e.get("id") for e in outputs[0] if e.tag.rpartition("}")[2] == "OutputColumn"]
+    data_file = path.parent / outputs[0].get("fileName")
+    data_file.unlink(missing_ok=True)
+    ok = pynml.run_lems_with_jneuroml(
+        str(path), nogui=True, exec_in_dir=str(path.parent), exit_on_fail=False, verbose=False
+    )
+    if not ok or not data_file.exists():
+        raise NeuroMLError(f"jNeuroML failed to run {path} (run `pynml {path.name} -nogui`)")
+    table = np.loadtxt(data_file, ndmin=2)
+    out = {"t": table[:-1, 0]}
+    groups: dict[str, dict[int, np.ndarray]] = {}
+    for k, name in enumerate(columns):
+        series = table[1:, k + 1]
         base, _, index = name.rpartition("_")
         if base and index.isdigit():
             groups.setdefault(base, {})[int(index)] = series
@@ -501,7 +651,7 @@ def _population_component(name, nid, pop, gain) -> ET.Element:
     component.set("initial", _number(_scalar(name, "initial", pop.initial)))
     component.set("lesionGain", _number(gain))
     ctype, fields = _OUTPUTS[fkind]
-    output = ET.SubElement(component, ctype, id=f"{nid}__output")
+    output = ET.SubElement(component, "output", type=ctype, id=f"{nid}__output")
     for field in fields:
         output.set(field, _number(_scalar(name, f"{fkind} {field}", getattr(function, field))))
     return component
@@ -616,9 +766,9 @@ def _write(spec: _Export, path: Path) -> None:
     for pulse_id, target, unit, _ in spec.pulses:
         network.explicit_inputs.append(
             neuroml.ExplicitInput(
-                target=f"../{target}/{unit}/{unit_component[target]}",
+                target=f"{target}/{unit}/{unit_component[target]}",
                 input=pulse_id,
-                destination="inputs",
+                destination="synapses",
             )
         )
 
@@ -743,9 +893,8 @@ class _Flat:
         """Add ``fat``'s dynamics under the names of ``table``; ``attached`` lists the tables
         of the components attached to it."""
         dynamics = fat.dynamics
-        if dynamics.event_handlers and not all(
-            type(h).__name__ == "OnStart" for h in dynamics.event_handlers
-        ):
+        handlers = [h for h in dynamics.event_handlers if not _never(h)]
+        if not all(type(h).__name__ == "OnStart" for h in handlers):
             raise NeuroMLError(f"{fat.id!r}: only OnStart event handlers can be flattened")
         if dynamics.regimes or dynamics.kinetic_schemes or dynamics.conditional_derived_variables:
             raise NeuroMLError(
@@ -771,7 +920,7 @@ class _Flat:
                 self.derived[table[d.name]] = source[exposure]
         for rate in dynamics.time_derivatives:
             self.rates[table[rate.variable]] = _rename(rate.value, table)
-        for handler in dynamics.event_handlers:
+        for handler in handlers:
             for action in handler.actions:
                 self.start[table[action.variable]] = _rename(action.value, table)
         return table
@@ -808,9 +957,46 @@ class _Flat:
         return done
 
 
+def _never(handler) -> bool:
+    """An ``OnCondition`` that never holds (``t .lt. 0``) and only emits an event: the output
+    port an explicitInput needs, nothing to flatten."""
+    return (
+        type(handler).__name__ == "OnCondition"
+        and handler.test.replace(" ", "") == "t.lt.0"
+        and all(type(a).__name__ == "EventOut" for a in handler.actions)
+    )
+
+
 _TOKEN = re.compile(r"(?<![.\w])[A-Za-z_]\w*(?!\w|\s*\()")
 """A name in a LEMS expression (not a function name, not the inside of ``.lt.``, not a number
 exponent)."""
+
+
+def read_definitions(nml):
+    """The LEMS definitions of the NeuroML document ``nml`` (:func:`definitions_path`) read by
+    pylems: a ``lems.model.model.Model``, not yet resolved.
+
+    Two things are added or left out so that pylems 0.6.9 can read the file: the dimension
+    ``time`` and unit ``s`` (a simulation file takes them from NeuroML's
+    ``NeuroMLCoreDimensions.xml``), and the ``InstanceRequirement`` ``peer`` of
+    ``neuroratRateSynapse`` is dropped (pylems raises "InstanceRequirement not yet implemented";
+    jNeuroML needs it to read the presynaptic output through a continuous connection)."""
+    import tempfile
+
+    import lems.api as lems
+    from lems.model.model import Model
+
+    _require_pylems()
+    text = definitions_path(nml).read_text()
+    text = re.sub(r"<InstanceRequirement [^>]*/>", "", text)
+    model = Model()
+    model.add(lems.Dimension("time", t=1))
+    model.add(lems.Unit("s", "s", "time", 0))
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / definitions_path(nml).name
+        path.write_text(text)
+        model.import_from_file(str(path))
+    return model
 
 
 def _rename(expression: str, table: Mapping[str, str]) -> str:
@@ -831,11 +1017,9 @@ def _flat_simulation(nml: Path, dt: float, steps: int, output_file: str) -> str:
     _require_neuroml()
     _require_pylems()
     import neuroml.loaders
-    from lems.model.model import Model
 
     doc = neuroml.loaders.read_neuroml2_file(str(nml))
-    model = Model()
-    model.import_from_file(str(definitions_path(nml)))
+    model = read_definitions(nml)
     fat = model.resolve().fat_components
     (network,) = doc.networks
     flat = _Flat()
@@ -847,8 +1031,8 @@ def _flat_simulation(nml: Path, dt: float, steps: int, output_file: str) -> str:
             units[key] = flat.declare(fat[pop.component], f"{pop.id}__{instance.id}__", {})
             attached[key] = []
 
-    def cell(path):  # "../stn/3/stn__unit" -> ("stn", 3)
-        _, population, index, _ = path.split("/")
+    def cell(path):  # "../stn/3/stn__unit" or "stn/3/stn__unit" -> ("stn", 3)
+        population, index, _ = path.removeprefix("../").split("/")
         return population, int(index)
 
     for projection in network.continuous_projections:
@@ -859,7 +1043,7 @@ def _flat_simulation(nml: Path, dt: float, steps: int, output_file: str) -> str:
             post_end = flat.component(
                 fat[c.post_component],
                 prefix + "post__",
-                {**units[post], "ypeer": units[pre]["y"]},
+                {**units[post], "peer": units[pre]},
                 properties={"weight": c.weight},
             )
             attached[pre].append(pre_end)

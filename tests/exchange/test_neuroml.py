@@ -14,7 +14,6 @@ import neuroml.loaders
 import neuroml.utils
 import numpy as np
 import pytest
-from lems.model.model import Model
 
 from neurorat.circuits import Circuit, basal_ganglia
 from neurorat.circuits.projection import project
@@ -25,7 +24,13 @@ from neurorat.exchange import (
     write_lems_selection_experiment,
     write_lems_simulation,
 )
-from neurorat.exchange.neuroml import definitions_path
+from neurorat.exchange.neuroml import (
+    definitions_path,
+    pylems_path,
+    read_definitions,
+    run_jneuroml,
+    simulation_path,
+)
 from neurorat.experiments.selection import standard_experiment
 from neurorat.lesion import LesionError
 from neurorat.populations import LIF, LeakyIntegrator, Linear, Ramp, Rectified, Sigmoid
@@ -37,9 +42,7 @@ XSD = os.path.join(os.path.dirname(neuroml.__file__), "nml", "NeuroML_v2.3.1.xsd
 def read_back(nml):
     """The written network (libNeuroML) and the definitions' components (pylems)."""
     doc = neuroml.loaders.read_neuroml2_file(str(nml))
-    model = Model()
-    model.import_from_file(str(definitions_path(nml)))
-    return doc.networks[0], model.resolve().fat_components
+    return doc.networks[0], read_definitions(nml).resolve().fat_components
 
 
 def file_weights(network) -> dict:
@@ -182,8 +185,9 @@ def test_pylems_runs_the_exported_gpr_circuit_to_neurorats_gpi(tmp_path):
     nucleus must agree to float32 precision (the files hold exactly neurorat's model)."""
     lems = write_lems_selection_experiment(basal_ganglia(6), tmp_path, dt=0.001)
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "LEMS_selection.xml", "circuit.lems.xml", "circuit.nml"]  # fmt: skip
-    out = run_lems(lems)
+        "LEMS_selection.pylems.xml", "LEMS_selection.xml", "circuit.lems.xml", "circuit.nml"
+    ]  # fmt: skip
+    out = run_lems(pylems_path(lems))
     assert out["t"][0] == 0 and len(out["t"]) == 5001  # t = 0, 1 ms, ..., 5 s
     ends = [1000, 2000, 3000, 4000, 5000]  # samples at t = 1 s ... 5 s (the phase ends)
     reference = standard_experiment("gpr2001")
@@ -223,7 +227,7 @@ def test_every_output_function_pattern_and_input_lesion_through_pylems(tmp_path)
     bias = np.full((300, 3), 0.3, np.float32)
     lems = write_lems_simulation(c, tmp_path, {"drive": drive, "bias": bias}, 0.001,
                                  lesion="bias=0.5", name="mixed")  # fmt: skip
-    out = run_lems(lems)
+    out = run_lems(pylems_path(lems))
     ds = simulate(c, {"drive": drive, "bias": bias}, 0.001, lesion="bias=0.5")
     for name in ("sig", "rect", "lin", "ramp"):
         np.testing.assert_allclose(out[name][1:], ds[name].values, atol=1e-5, err_msg=name)
