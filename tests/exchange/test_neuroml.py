@@ -28,8 +28,6 @@ from neurorat.exchange.neuroml import (
     definitions_path,
     pylems_path,
     read_definitions,
-    run_jneuroml,
-    simulation_path,
 )
 from neurorat.experiments.selection import standard_experiment
 from neurorat.lesion import LesionError
