@@ -1,4 +1,6 @@
-"""NIR export of spiking circuits: the Neuromorphic Intermediate Representation (``nir``).
+"""NIR export of spiking circuits: the Neuromorphic Intermediate Representation (``nir``),
+in nodes that snnTorch (``snntorch.import_nir.import_from_nir``) and Norse
+(``norse.torch.from_nir``) both map.
 
 ``to_nir(circuit, "bg.nir", lesion=None)`` writes a circuit whose populations are all
 :class:`~neurorat.populations.LIFPool` (``basal_ganglia(..., neurons="lif")``) as one
@@ -6,32 +8,50 @@
 channel's pool becomes explicit neurons and every projection an explicit neuron-to-neuron
 weight matrix (``docs/spiking.md``, "NIR export"):
 
-- ``<input>``: a ``nir.Input`` of the input's size (e.g. ``salience``, one value per channel);
-- ``<population>``: a ``nir.LIF`` of ``units x neurons`` neurons in unit-major order (neuron
-  ``i`` of channel ``c`` is entry ``c * neurons + i``) with ``tau = tau_m``, ``r = 1``,
-  ``v_leak = 0``, ``v_threshold`` and ``v_reset`` of the pool, so that ``tau_m dv/dt = -v + J``;
-- ``<population>.synapse``: a ``nir.LI`` with ``tau = tau_rate``, ``r = 1``, ``v_leak = 0``:
-  ``tau_rate dr/dt = -r + spikes``, the filtered rate each neuron projects with;
-- ``<projection>`` (``"stn->gpi"``): a ``nir.Linear`` (or ``nir.Affine``) from the source's
-  synapse (or the input) to the target's neurons, weight
-  ``diag(gain_t) (W x D_s)`` (:func:`neuron_weights`): the projection's channel weights ``W``
-  (its pattern expanded, modulation at the circuit parameters in use, lesion gains applied)
-  between the target's tuning gains and the source's decoders. The first projection into
-  each population is an ``Affine`` whose bias is the neurons' bias currents;
-- ``<population>.decode`` -> ``<population>.rate``: a ``nir.Linear`` of the decoders into a
-  ``nir.Output``: the decoded channel output neurorat records.
+- ``<input>`` (``salience``): a ``nir.Input`` of the input's size (the first input; NIR graphs
+  that nirtorch builds take one input);
+- ``<population>``: a ``nir.CubaLIF`` of ``units x neurons`` neurons in unit-major order
+  (neuron ``i`` of channel ``c`` is entry ``c * neurons + i``): its synaptic current is
+  neurorat's spike filter (``tau_syn = tau_rate``), its membrane neurorat's (``tau_mem =
+  tau_m``, ``v_threshold``, ``v_reset``, ``v_leak = 0``), with ``r = tau_mem / dt`` and ``w_in =
+  tau_syn / dt``, the scaling snnTorch's importer requires (it refuses other values);
+- ``<source>_to_<target>`` per projection (``stn_to_gpi``): a ``nir.Linear`` (the first one into
+  each population a ``nir.Affine`` whose bias carries the neurons' bias currents) of weight
+  ``scale x diag(gain_t) (W x D_s)`` (:func:`neuron_weights`: the projection's channel weights
+  between the target's tuning gains and the source's decoders);
+- ``<population>_readout`` per population, a ``nir.Linear`` placing its spikes in a slice of
+  one vector, summed by ``readout`` (an identity ``nir.Linear``) into the one ``nir.Output``
+  ``spikes``: every population's spikes, in the order of metadata ``populations``.
+
+**Spike amplitude.** A spike on an edge is a pulse of amplitude 1 lasting one time step ``dt``
+(metadata ``dt``, 1e-4 s: :data:`~neurorat.circuits.spiking_basal_ganglia.SPIKING_DT`), its
+area ``dt``, not NIR's Dirac delta of area 1: that is what snnTorch's and Norse's modules emit
+and receive (0 or 1 per step). The weights are scaled for it: with the synapse and membrane
+above, a constant input ``x`` drives the membrane with ``r w_in x``, so the weights from the
+input and the biases carry ``scale = dt^2 / (tau_m tau_rate)``, and the spike edges carry
+``scale = dt / (tau_m tau_rate)`` (a spike's area dt times the filter's 1 / tau_rate), so that a
+neuron receives neurorat's current ``gain (W x D r) + bias``. A simulator taking spikes as Dirac
+deltas must multiply the spike edges' weights by ``dt``. Metadata ``spike_amplitude`` says so.
 
 What NIR cannot hold is refused with :class:`NIRError` before anything is written (rate
-populations, plastic projections, lesions with a time window) or is left out and listed in the
-graph's metadata ``not_expressed`` (JSON text, as ``neurorat``): the refractory period, the initial potentials, current
-noise, the circuit parameters as parameters (dopamine is baked into the weights), and the
-channel structure (kept only as the ``neurorat`` metadata: sizes, unit dims and coords).
+populations, plastic projections, lesions with a time window, more than one input) or left
+out and listed in the metadata ``not_expressed`` (JSON text, as ``neurorat``): the refractory
+period, the initial potentials, current noise, the circuit parameters as parameters (dopamine
+is baked into the weights), the channel structure (kept only as the ``neurorat`` metadata),
+and the input's direct action on the membrane (neurorat adds a circuit input to the neurons'
+current at once; in the CubaLIF it passes the synaptic filter, 40 ms).
+
+Why one output: nirtorch 2.6 (which both importers use to build their modules) adds an
+``Output`` node only when it is the last one left in its work queue, so with two ``Output``
+nodes each waits for the other and building the module never ends (``docs/spiking.md`` gives
+the two-node graph that shows it).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -39,96 +59,157 @@ import numpy as np
 from neurorat._atomic import atomic_path
 
 NOT_EXPRESSED = (
-    "refractory period (NIR's LIF has none; neurorat holds v at reset for `refractory` s)",
+    "refractory period (NIR's LIF and CubaLIF have none; neurorat holds v at reset for "
+    "`refractory` s)",
     "initial membrane potentials (initial_v)",
     "current noise",
     "circuit parameters such as dopamine (baked into the weights at their values in use)",
     "lesion time windows (only whole-run lesions are exported, as gains on the weights)",
     "the channel structure (pools are flat neuron vectors; see metadata 'neurorat')",
+    "the direct action of a circuit input on the membrane (in a CubaLIF every input passes "
+    "the synaptic filter, tau_syn = tau_rate)",
 )
 """What a neurorat spiking circuit holds that the NIR graph does not."""
+
+SPIKE_AMPLITUDE = (
+    "a spike is a pulse of amplitude 1 lasting one time step dt (metadata 'dt'), area dt, as "
+    "snnTorch and Norse emit it (0 or 1 per step), not a Dirac delta of area 1; the spike "
+    "edges' weights are scaled for it (dt / (tau_mem tau_syn)): a simulator taking spikes as "
+    "Dirac deltas must multiply them by dt"
+)
+"""The convention the weights are written for (metadata ``spike_amplitude``)."""
+
+OUTPUT = "spikes"
+"""The graph's one ``nir.Output``: every population's spikes, in metadata ``populations``
+order."""
 
 
 class NIRError(ValueError):
     """The circuit (or the lesion applied at export) cannot be written as a NIR graph."""
 
 
-def to_nir(circuit, path, *, lesion=None) -> Path:
+def to_nir(circuit, path, *, lesion=None, dt: float | None = None) -> Path:
     """Write ``circuit`` (with ``lesion`` applied) as a NIR graph file ``path`` (``.nir``,
-    HDF5) atomically; returns the path. See the module docstring for the layout."""
+    HDF5) atomically; returns the path. See the module docstring for the layout; ``dt`` (default
+    :data:`~neurorat.circuits.spiking_basal_ganglia.SPIKING_DT`) is the time step the weights
+    are scaled for."""
     import nir
 
-    graph = nir_graph(circuit, lesion=lesion)
+    graph = nir_graph(circuit, lesion=lesion, dt=dt)
     path = Path(path)
     with atomic_path(path) as tmp:
         nir.write(tmp, graph)
     return path
 
 
-def nir_graph(circuit, *, lesion=None):
+def node_name(name: str) -> str:
+    """The NIR node of a population, input or projection (``"stn->gpi"`` -> ``"stn_to_gpi"``,
+    ``"dorsal.stn"`` -> ``"dorsal_stn"``): letters, digits and ``_`` only, the names torch
+    modules (and so both importers) accept."""
+    if "->" in name:
+        return "_to_".join(node_name(part) for part in name.split("->", 1))
+    return re.sub(r"\W", "_", name)
+
+
+def nir_graph(circuit, *, lesion=None, dt: float | None = None):
     """The ``nir.NIRGraph`` of a spiking circuit (see the module docstring)."""
     import nir
 
+    from neurorat.circuits.compiler import check_dt
+    from neurorat.circuits.spiking_basal_ganglia import SPIKING_DT
+
+    dt = check_dt(SPIKING_DT if dt is None else dt)
     d, gains, values = _checked(circuit, lesion)
+    if len(d.inputs) != 1:
+        raise NIRError(
+            f"the circuit has {len(d.inputs)} inputs ({', '.join(d.inputs) or 'none'}): a NIR "
+            "graph that snnTorch and Norse build takes exactly one input"
+        )
+    names = [*d.inputs, *d.populations, *d.projections]
+    ids = {name: node_name(name) for name in names}
+    if len(set(ids.values())) != len(ids):
+        raise NIRError(
+            "two names of the circuit become the same NIR node name: " + ", ".join(names)
+        )
     nodes, edges = {}, []
-    for name, spec in d.inputs.items():
-        nodes[name] = nir.Input(input_type={"input": np.array([spec.size])})
+    (input_name,) = d.inputs
+    nodes[ids[input_name]] = nir.Input(input_type={"input": np.array([d.inputs[input_name].size])})
+    offsets, total = {}, 0
     for name, spec in d.populations.items():
         pool = spec.population
         size = pool.n * pool.neurons
-        nodes[name] = nir.LIF(
-            tau=np.full(size, pool.tau_m, np.float32),
-            r=np.ones(size, np.float32),
+        nodes[ids[name]] = nir.CubaLIF(
+            tau_syn=np.full(size, pool.tau_rate, np.float32),
+            tau_mem=np.full(size, pool.tau_m, np.float32),
+            r=np.full(size, pool.tau_m / dt, np.float32),
             v_leak=np.zeros(size, np.float32),
             v_threshold=np.full(size, pool.threshold, np.float32),
             v_reset=np.full(size, pool.reset, np.float32),
+            w_in=np.full(size, pool.tau_rate / dt, np.float32),
         )
-        nodes[f"{name}.synapse"] = nir.LI(
-            tau=np.full(size, pool.tau_rate, np.float32),
-            r=np.ones(size, np.float32),
-            v_leak=np.zeros(size, np.float32),
-        )
-        edges.append((name, f"{name}.synapse"))
-        decoders = pool.decoder_matrix() * np.float32(gains[name])
-        nodes[f"{name}.decode"] = nir.Linear(weight=decoders.astype(np.float32))
-        nodes[f"{name}.rate"] = nir.Output(output_type={"output": np.array([pool.n])})
-        edges += [(f"{name}.synapse", f"{name}.decode"), (f"{name}.decode", f"{name}.rate")]
+        offsets[name] = (total, size)
+        total += size
     biased = set()
     for p in d.projection_specs:
-        weight = _neuron_weights(d, p, gains, values)
+        target = d.populations[p.target].population
+        from_input = p.source in d.inputs
+        scale = dt / (target.tau_m * target.tau_rate) * (dt if from_input else 1.0)
+        weight = (_neuron_weights(d, p, gains, values) * np.float32(scale)).astype(np.float32)
         if p.target in biased:
-            nodes[p.name] = nir.Linear(weight=weight)
+            nodes[ids[p.name]] = nir.Linear(weight=weight)
         else:
-            bias = np.asarray(d.populations[p.target].population.bias, np.float32).ravel()
-            nodes[p.name] = nir.Affine(weight=weight, bias=bias)
+            bias = np.asarray(target.bias, np.float32).ravel()
+            bias_scale = dt * dt / (target.tau_m * target.tau_rate)
+            nodes[ids[p.name]] = nir.Affine(
+                weight=weight, bias=(bias * np.float32(bias_scale)).astype(np.float32)
+            )
             biased.add(p.target)
-        source = p.source if p.source in d.inputs else f"{p.source}.synapse"
-        edges += [(source, p.name), (p.name, p.target)]
+        edges += [(ids[p.source], ids[p.name]), (ids[p.name], ids[p.target])]
     for name in d.populations:
         if name not in biased:
             raise NIRError(
                 f"population {name!r} receives no projection: its neurons' bias currents have "
                 "no NIR edge to ride on"
             )
+    for name, (start, size) in offsets.items():
+        place = np.zeros((total, size), np.float32)
+        place[start : start + size] = np.eye(size, dtype=np.float32)
+        nodes[f"{ids[name]}_readout"] = nir.Linear(weight=place)
+        edges += [(ids[name], f"{ids[name]}_readout"), (f"{ids[name]}_readout", "readout")]
+    nodes["readout"] = nir.Linear(weight=np.eye(total, dtype=np.float32))
+    nodes[OUTPUT] = nir.Output(output_type={"output": np.array([total])})
+    edges.append(("readout", OUTPUT))
     metadata = {
         "neurorat": json.dumps(
             {
                 "circuit": d.name,
                 "lesion": str(_resolved(d, lesion).lesion),
                 "parameters": values,
+                "dt": dt,
+                "input": ids[input_name],
+                "output": OUTPUT,
                 "populations": {
                     n: {
+                        "node": ids[n],
                         "units": s.n,
                         "neurons": s.population.neurons,
                         "dim": s.dim,
                         "coords": list(s.coords) if s.coords is not None else None,
                         "area": s.area,
+                        "output_slice": list(offsets[n]),
+                        "decoders": np.asarray(s.population.decoders, np.float64).tolist(),
+                        "tau_rate": float(s.population.tau_rate),
                     }  # fmt: skip
                     for n, s in d.populations.items()
                 },
+                "projections": {p.name: ids[p.name] for p in d.projection_specs},
                 "order": "unit-major: neuron i of unit c is entry c * neurons + i",
+                "decoding": "a population's channel output is sum_i decoders[c][i] r_i, r_i the "
+                "neuron's spikes filtered with tau_rate dr/dt = -r + spikes (spikes/s)",
             }
         ),
+        "dt": dt,
+        "spike_amplitude": SPIKE_AMPLITUDE,
         "not_expressed": json.dumps(list(NOT_EXPRESSED)),
     }
     return nir.NIRGraph(nodes=nodes, edges=edges, metadata=metadata)

@@ -5,19 +5,30 @@
 recording or a lesion study made with ``record=True``); ``export_nwb(path, out)`` reads the
 NetCDF first. Each file holds (layout in ``docs/recordings.md``, "NWB export"):
 
-* ``processing["brain"]``: one ``TimeSeries`` per circuit population (rates over ``time``; unit
-  dims such as ``channel`` or ``cell`` are the columns, their labels in ``comments``; the
-  population's area, model type and circuit in ``description``);
+* ``acquisition`` (the simulated signals, where NWB readers such as neo's ``NWBIO`` look): one
+  ``TimeSeries`` per circuit population (rates over ``time``; unit dims such as ``channel`` or
+  ``cell`` are the columns, their labels in ``comments``; the population's area, model type and
+  circuit in ``description``) and per recorded spike train, the rat's true pose (the
+  ``SpatialSeries`` ``position`` and ``heading``, maze frame) and every variable the environment, task or sensors give
+  (wheel commands, lights, touches, reward, sensors);
 * ``stimulus``: the circuit inputs that were recorded (e.g. the selection experiment's
   ``salience``);
-* ``processing["behavior"]``: the rat's true pose (``Position`` / ``CompassDirection``, maze
-  frame) and every other variable over time (sensors, wheel commands, task state);
+* ``processing["behavior"]``: the brain's derived read-outs (selected channels, motor mode,
+  clean selection, path integration, the learnt place values: what the brain computed from its
+  populations, declared with source ``brain.*``);
+* ``units``: the spikes of every recorded spike train (``<population>_spikes``), one unit per
+  neuron, with spike times (at the end of the step in which each spike fell: exact for a
+  circuit run at its spiking step, to the control step, 50 ms, for a rat, whose recording holds
+  spike counts per control step; the table's ``resolution`` says which), the unit's
+  population, channel and neuron;
 * ``epochs``: the stages (plus maze) or phases (selection experiment); ``intervals`` ``lights``
   and ``touches`` (per arm); ``events`` ``rewards`` and ``centre_entries``;
 * ``analysis``: what is not over time (the final place map; a study's per-run metrics);
-* metadata: the lesion in ``surgery``, the seed in ``session_id`` and ``subject``, and the
-  lesion, seed, parameters and every attr of the source (provenance included) as JSON in
-  ``notes``.
+* metadata: the lesion in ``surgery``; ``session_id`` ``<experiment>_<condition>_seed<seed>``
+  (unique per experiment, condition and seed); for a rat a ``subject`` (a simulated *Rattus
+  norvegicus*, ``subject_id`` ``rat-<condition>-seed<seed>``); a circuit experiment (the
+  selection experiment, ``simulate``) has no animal and so no subject; the lesion, seed,
+  parameters and every attr of the source (provenance included) as JSON in ``notes``.
 
 Samples are the ends of control steps (``time`` of the NetCDF): a series starts at
 ``time[0]`` with rate ``1 / dt``; an interval covering steps ``a..b`` runs from the start of
@@ -46,9 +57,8 @@ PREFIX = "rec_"
 RATE_UNIT = "dimensionless rate"
 LIF_RATE_UNIT = "filtered spike rate (spikes/s times the population's rate_gain)"
 MODULES = {
-    "brain": "neurorat circuit population outputs",
-    "behavior": "the simulated rat: true pose, sensors, motor commands, task state and the "
-    "brain's signals that are not population rates",
+    "behavior": "the brain's derived read-outs: selected channels, motor mode, clean selection, "
+    "path integration, learnt place values (what the brain computed from its populations)",
 }
 FRAME = "maze frame: metres, origin at the maze centre, x east, y north"
 HEADING_FRAME = "maze frame: radians counter-clockwise from +x (east), in (-pi, pi]"
@@ -56,6 +66,11 @@ HEADING_FRAME = "maze frame: radians counter-clockwise from +x (east), in (-pi, 
 #: unit and description of the plus-maze variables that are not circuit populations, from their
 #: declaration (a recording's own ``units`` / ``long_name`` attrs come first).
 TASK_VARIABLES = {v.name: (v.units, v.meaning) for v in PLUS_MAZE_RECORDING.variables}
+
+#: the plus-maze variables that are the brain's derived read-outs (declared with a ``brain.``
+#: source and not a circuit population): ``processing["behavior"]``; the rest is
+#: ``acquisition``.
+DERIVED = {v.name for v in PLUS_MAZE_RECORDING.variables if str(v.source).startswith("brain.")}
 
 
 class ExportError(ValueError):
@@ -186,7 +201,7 @@ def nwb_file(run: dict, source_attrs: dict):
     attrs = {k: _json_attr(v) for k, v in source_attrs.items()}
     kind = _kind(attrs)
     condition = run["labels"].get("condition")
-    session = "_".join(_safe(p) for p in (run["condition"], f"seed{run['seed']}"))
+    ids = identifiers(run, attrs)
     notes = {
         "lesion": run["lesion"],
         "condition": condition,
@@ -197,29 +212,35 @@ def nwb_file(run: dict, source_attrs: dict):
         "time_convention": "samples at the end of each step; intervals from the start of "
         "their first step to the end of their last; session_start_time is the export time",
     }
+    subject = None
+    if ids["subject_id"] is not None:
+        subject = Subject(
+            subject_id=ids["subject_id"],
+            species="Rattus norvegicus",
+            sex="U",
+            age="P0D",
+            description=f"a simulated rat (the neurorat model of a rat; condition "
+            f"{run['condition']!r}, seed {run['seed']}), not an animal: it has no sex, and "
+            "exists (naive) from the start of the run",
+        )
     nwb = pynwb.NWBFile(
         session_description=f"neurorat {kind}: lesion {run['lesion']!r}, seed {run['seed']}"
         + (f", condition {condition!r}" if condition is not None else ""),
         identifier=str(uuid.uuid4()),
         session_start_time=datetime.datetime.now(datetime.UTC),
-        session_id=session,
+        session_id=ids["session_id"],
         experiment_description=f"neurorat {kind} (simulation; physics "
-        f"{attrs.get('physics', 'none')})",
+        f"{attrs.get('physics', 'none')})"
+        + ("" if subject is not None else "; a circuit simulated without an animal: no subject"),
         surgery=f"simulated lesion: {run['lesion']}",
         notes=json.dumps(notes, sort_keys=True, default=str),
         source_script=f"neurorat {attrs.get('neurorat_version', '?')}: "
         f"{attrs.get('command_line', '-')}",
         source_script_file_name="neurorat",
         was_generated_by=[["neurorat", str(attrs.get("neurorat_version", "?"))]],
-        keywords=["neurorat", "simulation", "basal ganglia"],
-        subject=Subject(
-            subject_id=session,
-            species="Rattus norvegicus",
-            sex="U",
-            age="P0D",
-            description=f"a simulated rat (the neurorat model of a rat; seed {run['seed']}), "
-            "not an animal: it has no sex, and exists (naive) from the start of the run",
-        ),
+        # no `keywords`: neo 0.14.6's NWBIO cannot read them with hdmf 6 (it passes hdmf's
+        # StrDataset on as a neo annotation and stops)
+        subject=subject,
     )
     timing = _timing(rec, attrs)
     structure = circuit_structure(attrs)
@@ -239,7 +260,7 @@ def nwb_file(run: dict, source_attrs: dict):
             )
             rate = LIF_RATE_UNIT if spec.get("type") == "LIF" else RATE_UNIT
             unit = da.attrs.get("units", "spikes per step" if base != name else rate)
-            _module(nwb, "brain").add(_series(name, da, timing, desc, unit))
+            nwb.add_acquisition(_series(name, da, timing, desc, unit))
         elif name in inputs:
             desc = f"circuit input {name!r} ({inputs[name]} units) of {structure.get('name')!r}"
             unit = da.attrs.get("units", RATE_UNIT)
@@ -247,13 +268,48 @@ def nwb_file(run: dict, source_attrs: dict):
         elif name not in pose or len(pose) < 3:
             unit, desc = TASK_VARIABLES.get(name, ("", f"recorded variable {name!r}"))
             desc, unit = da.attrs.get("long_name", desc), da.attrs.get("units", unit) or "n.a."
-            _module(nwb, "behavior").add(_series(name, da, timing, desc, unit))
+            series = _series(name, da, timing, desc, unit)
+            if name in DERIVED:
+                _module(nwb, "behavior").add(series)
+            else:
+                nwb.add_acquisition(series)
     if len(pose) == 3:
-        _add_pose(_module(nwb, "behavior"), rec, timing)
+        _add_pose(nwb, rec, timing)
+    _add_units(nwb, rec, timing, pops)
     _add_epochs(nwb, rec, attrs, timing)
     _add_task_events(nwb, rec, timing)
     _add_tables(nwb, rec, run["metrics"])
     return nwb
+
+
+def identifiers(run: dict, source_attrs: dict) -> dict:
+    """``{"session_id", "subject_id"}`` of one run: the session
+    ``<experiment>_<condition>_seed<seed>`` (``plus-maze``, ``selection``, ``simulation``, a
+    study's protocol; a batch dim adds ``_<dim><i>``), unique per experiment, condition and
+    seed; the subject ``rat-<condition>-seed<seed>`` for a rat, ``None`` for a circuit
+    experiment (no animal)."""
+    attrs = {k: _json_attr(v) for k, v in source_attrs.items()}
+    rat = _is_rat(attrs)
+    experiment = _experiment(attrs)
+    extra = [f"{d}{v}" for d, v in run["labels"].items() if d not in ("condition", "seed")]
+    parts = [run["condition"], f"seed{run['seed']}", *extra]
+    session = "_".join([experiment, *(_safe(p) for p in parts)])
+    subject = "-".join(["rat", *(_safe(p) for p in parts)]) if rat else None
+    return {"session_id": session, "subject_id": subject}
+
+
+def _is_rat(attrs) -> bool:
+    return ("physics" in attrs and "brain" in attrs) or attrs.get("study_protocol") == "plus_maze"
+
+
+def _experiment(attrs) -> str:
+    if "study_protocol" in attrs:
+        return _safe(str(attrs["study_protocol"]).replace("_", "-"))
+    if "experiment" in attrs or "phases" in attrs:
+        return "selection"
+    if _is_rat(attrs):
+        return "plus-maze"
+    return "simulation"
 
 
 def _kind(attrs) -> str:
@@ -337,8 +393,8 @@ def _dim_labels(da, dim) -> str:
     return f"0..{da.sizes[dim] - 1} (unlabelled)"
 
 
-def _add_pose(behavior, rec, timing):
-    from pynwb.behavior import CompassDirection, Position, SpatialSeries
+def _add_pose(nwb, rec, timing):
+    from pynwb.behavior import SpatialSeries
 
     xy = np.stack([rec["x"].values, rec["y"].values], axis=1)
     position = SpatialSeries(
@@ -350,8 +406,56 @@ def _add_pose(behavior, rec, timing):
         reference_frame=HEADING_FRAME, description="true heading (yaw) of the rat",
         **_timekw(timing),
     )  # fmt: skip
-    behavior.add(Position(spatial_series=position, name="Position"))
-    behavior.add(CompassDirection(spatial_series=heading, name="CompassDirection"))
+    # The SpatialSeries themselves, not in Position / CompassDirection containers: neo's NWBIO
+    # reads every object of acquisition as a TimeSeries (a container stops it).
+    nwb.add_acquisition(position)
+    nwb.add_acquisition(heading)
+
+
+def _add_units(nwb, rec, timing, pops):
+    """One unit per neuron of every recorded spike train (``<population>_spikes`` over
+    ``time`` and its unit and neuron dims), its spike times at the end of each step with a
+    spike (a count ``n > 1`` in one step gives ``n`` spikes at that time)."""
+    trains = [
+        str(v)
+        for v, da in rec.data_vars.items()
+        if str(v).endswith("_spikes") and "time" in da.dims and str(v)[: -len("_spikes")] in pops
+    ]
+    if not trains:
+        return
+    from pynwb.misc import Units
+
+    time = timing["time"]
+    nwb.units = Units(
+        name="units",
+        description="the recorded spikes, one unit per neuron; a spike's time is the end of the "
+        f"step it fell in (resolution {timing['dt']:g} s)",
+        resolution=float(timing["dt"]),
+    )
+    nwb.add_unit_column(name="population", description="the circuit population of the neuron")
+    nwb.add_unit_column(name="unit_label", description="the population's unit (channel, cell)")
+    nwb.add_unit_column(name="neuron", description="the neuron's index in its unit's pool")
+    for name in trains:
+        da = rec[name].transpose("time", ...)
+        counts = np.ceil(np.clip(np.nan_to_num(np.asarray(da.values, float)), 0, None))
+        counts = counts.reshape(counts.shape[0], -1).astype(np.int64)
+        others = [d for d in da.dims if d != "time"]
+        labels = [
+            np.asarray(da[d].values) if d in da.coords else np.arange(da.sizes[d]) for d in others
+        ]
+        grid = np.stack(np.meshgrid(*labels, indexing="ij"), -1).reshape(-1, len(others))
+        for column in range(counts.shape[1]):
+            steps = np.repeat(np.arange(counts.shape[0]), counts[:, column])
+            label = grid[column]
+            unit = str(label[0]) if len(label) else "0"
+            neuron = int(label[-1]) if len(label) > 1 else 0
+            nwb.add_unit(
+                spike_times=time[steps],
+                obs_intervals=[[float(time[0] - timing["dt"]), float(time[-1])]],
+                population=name[: -len("_spikes")],
+                unit_label=unit,
+                neuron=neuron,
+            )
 
 
 def _segments(flag: np.ndarray):
@@ -372,9 +476,10 @@ def _add_epochs(nwb, rec, attrs, timing):
         change = np.flatnonzero(values[1:] != values[:-1]) + 1
         for a, b in zip(np.r_[0, change], np.r_[change, len(values)] - 1, strict=True):
             value = values[a].item()
-            tags = [f"{coord} {value}" if coord == "phase" else str(value)]
+            tag = f"{coord} {value}" if coord == "phase" else str(value)
             if isinstance(names, list) and isinstance(value, int) and 0 < value <= len(names):
-                tags.append(str(names[value - 1]))
+                tag += f" ({names[value - 1]})"
+            tags = [tag]  # one tag per epoch: neo's NWBIO reads the tags as the epochs' labels
             nwb.add_epoch(start_time=time[a] - dt, stop_time=time[b], tags=tags, **{coord: value})
         return
 

@@ -48,43 +48,55 @@ def expected_weight(circuit, name, factor=1.0):
 def test_read_back_equals_the_circuit(circuit, tmp_path):
     path = to_nir(circuit, tmp_path / "bg.nir")
     graph = nir.read(path)
+    dt = 1e-4  # the spiking time step the weights are scaled for
+    assert float(graph.metadata["dt"]) == dt
     assert isinstance(graph.nodes["salience"], nir.Input)
+    f32 = np.float32  # the simulation's precision
     for name, spec in circuit.populations.items():
         pool = spec.population
-        lif, synapse = graph.nodes[name], graph.nodes[f"{name}.synapse"]
-        assert isinstance(lif, nir.LIF) and isinstance(synapse, nir.LI)
-        assert lif.tau.shape == (3 * N,)
-        f32 = np.float32  # the simulation's precision
-        np.testing.assert_array_equal(lif.tau, f32(pool.tau_m))
-        np.testing.assert_array_equal(lif.r, 1.0)
-        np.testing.assert_array_equal(lif.v_leak, 0.0)
-        np.testing.assert_array_equal(lif.v_threshold, f32(pool.threshold))
-        np.testing.assert_array_equal(lif.v_reset, f32(pool.reset))
-        np.testing.assert_array_equal(synapse.tau, f32(pool.tau_rate))
-        decode = graph.nodes[f"{name}.decode"].weight
-        for c in range(3):
-            np.testing.assert_array_equal(decode[c, c * N : (c + 1) * N], pool.decoders[c])
-        assert (name, f"{name}.synapse") in graph.edges
+        cell = graph.nodes[name]
+        assert isinstance(cell, nir.CubaLIF) and cell.tau_mem.shape == (3 * N,)
+        np.testing.assert_array_equal(cell.tau_mem, f32(pool.tau_m))
+        np.testing.assert_array_equal(cell.tau_syn, f32(pool.tau_rate))
+        np.testing.assert_array_equal(cell.r, f32(pool.tau_m / dt))
+        np.testing.assert_array_equal(cell.w_in, f32(pool.tau_rate / dt))
+        np.testing.assert_array_equal(cell.v_leak, 0.0)
+        np.testing.assert_array_equal(cell.v_threshold, f32(pool.threshold))
+        np.testing.assert_array_equal(cell.v_reset, f32(pool.reset))
+        # its spikes go to its slice of the one output
+        readout = graph.nodes[f"{name}_readout"].weight
+        start, size = json.loads(graph.metadata["neurorat"])["populations"][name]["output_slice"]
+        np.testing.assert_array_equal(readout[start : start + size], np.eye(size))
+        assert readout.sum() == size and (f"{name}_readout", "readout") in graph.edges
+    assert ("readout", "spikes") in graph.edges
+    assert [n for n, v in graph.nodes.items() if isinstance(v, nir.Output)] == ["spikes"]
     first = {}
     for name, p in circuit.projections.items():
-        node = graph.nodes[name]
+        node = graph.nodes[name.replace("->", "_to_")]
+        target = circuit.population(p.target)
         factor = 1.0 + dict(p.modulation).get("dopamine", 0.0) * 0.2
-        np.testing.assert_allclose(node.weight, expected_weight(circuit, name, factor),
-                                   rtol=1e-5, atol=1e-6)  # fmt: skip
-        source = p.source if p.source == "salience" else f"{p.source}.synapse"
-        assert (source, name) in graph.edges and (name, p.target) in graph.edges
+        scale = dt / (target.tau_m * target.tau_rate) * (dt if p.source == "salience" else 1.0)
+        np.testing.assert_allclose(node.weight, scale * expected_weight(circuit, name, factor),
+                                   rtol=1e-5, atol=1e-9)  # fmt: skip
+        source, pid = p.source, name.replace("->", "_to_")
+        assert (source, pid) in graph.edges and (pid, p.target) in graph.edges
         if p.target not in first:
             first[p.target] = name
-            np.testing.assert_array_equal(
-                node.bias, np.asarray(circuit.population(p.target).bias).ravel()
+            bias_scale = dt * dt / (target.tau_m * target.tau_rate)
+            np.testing.assert_allclose(
+                node.bias, bias_scale * np.asarray(target.bias).ravel(), rtol=1e-6
             )
         else:
             assert isinstance(node, nir.Linear)
     assert set(first) == set(circuit.populations)
     meta = json.loads(graph.metadata["neurorat"])
-    assert meta["populations"]["gpi"] == {"units": 3, "neurons": N, "dim": "channel",
-                                          "coords": [1, 2, 3], "area": "basal_ganglia"}  # fmt: skip
+    gpi = meta["populations"]["gpi"]
+    assert {k: gpi[k] for k in ("units", "neurons", "dim", "coords", "area")} == {
+        "units": 3, "neurons": N, "dim": "channel", "coords": [1, 2, 3], "area": "basal_ganglia"
+    }  # fmt: skip
+    np.testing.assert_allclose(gpi["decoders"], circuit.population("gpi").decoders, rtol=1e-6)
     assert json.loads(graph.metadata["not_expressed"]) == list(NOT_EXPRESSED)
+    assert "Dirac" in graph.metadata["spike_amplitude"]
 
 
 def test_lesion_and_parameters_are_in_the_weights(circuit):
@@ -120,8 +132,10 @@ def test_describe_writes_nir(tmp_path):
     assert result.exit_code == 0, result.output
     graph = nir.read(out)
     circuit = basal_ganglia(3, neurons="lif", neurons_per_channel=N, seed=5)
-    np.testing.assert_array_equal(graph.nodes["gpe->gpi"].weight,
-                                  neuron_weights(circuit, "gpe->gpi"))  # fmt: skip
+    pool = circuit.population("gpi")
+    scale = 1e-4 / (pool.tau_m * pool.tau_rate)
+    np.testing.assert_allclose(graph.nodes["gpe_to_gpi"].weight,
+                               scale * neuron_weights(circuit, "gpe->gpi"), rtol=1e-6)  # fmt: skip
     for bad, message in (
         (["--circuit", "basal-ganglia", "--format", "nir", "--out", str(out)], "add --neurons lif"),
         (["--neurons", "lif", "--format", "nir", "--out", str(out)], "--circuit basal-ganglia"),

@@ -57,8 +57,15 @@ def cli(monkeypatch):
 
 
 def assert_inspector_clean(path):
+    """No nwbinspector message of best-practice-violation importance or above, except
+    ``check_subject_exists`` in a file without a subject: a circuit simulated without an
+    animal has none (DANDI, which nwbinspector's check serves, takes only rat recordings:
+    ``neurorat export --dandi`` refuses the others)."""
+    with pynwb.NWBHDF5IO(str(path), "r") as io:
+        animal = io.read().subject is not None
     bad = [m for m in inspect_nwbfile(nwbfile_path=str(path))
-           if m.importance.value >= Importance.BEST_PRACTICE_VIOLATION.value]  # fmt: skip
+           if m.importance.value >= Importance.BEST_PRACTICE_VIOLATION.value
+           and (animal or m.check_function_name != "check_subject_exists")]  # fmt: skip
     assert not bad, [(m.importance.name, m.check_function_name, m.message) for m in bad]
 
 
@@ -89,7 +96,7 @@ def test_maze_recording_round_trips(maze_nc, cli, tmp_path):
     times, dt = ds.time.values, float(ds.attrs["dt"])
     io, f = read(out)
     with io:
-        brain = f.processing["brain"]
+        brain = f.acquisition
         for name, area in (("ventral.gpi", "ventral_basal_ganglia"), ("place_cells", "hippocampus"),
                            ("amygdala", "amygdala"), ("dorsal.stn", "dorsal_basal_ganglia")):  # fmt: skip
             ts = brain[name]
@@ -98,12 +105,19 @@ def test_maze_recording_round_trips(maze_nc, cli, tmp_path):
             assert f"area {area}" in ts.description and ts.unit == "dimensionless rate"
         assert "forward-left" in brain["ventral.gpi"].comments
         assert "dorsal_override" in brain["ventral.gpi"].comments
-        behavior = f.processing["behavior"]
-        position = behavior["Position"]["position"]
+        behavior = f.acquisition  # simulated signals; derived read-outs in processing
+        assert "brain" not in f.processing
+        derived = f.processing["behavior"]
+        for name in ("clean_selection", "mode", "learnt_place_value", "pi_position"):
+            assert name in derived.data_interfaces and name not in f.acquisition, name
+        np.testing.assert_array_equal(derived["mode"].data[:], ds["mode"].values)
+        for name in ("lit", "reward", "sensor_whiskers", "ventral.gpi"):
+            assert name in f.acquisition, name
+        position = behavior["position"]
         np.testing.assert_array_equal(position.data[:], np.stack([ds.x, ds.y], axis=1))
         assert position.unit == "meters" and "maze centre" in position.reference_frame
-        np.testing.assert_array_equal(behavior["CompassDirection"]["heading"].data[:], ds.yaw)
-        np.testing.assert_array_equal(behavior["wheels"].data[:], ds.wheels.values)
+        np.testing.assert_array_equal(behavior["heading"].data[:], ds.yaw)
+        np.testing.assert_array_equal(derived["wheels"].data[:], ds.wheels.values)
         np.testing.assert_array_equal(behavior["reward"].data[:], ds.reward.values)
         # stages as epochs, lights and touches as intervals, rewards and centre entries as events
         epochs = f.epochs.to_dataframe()
@@ -131,7 +145,9 @@ def test_maze_recording_round_trips(maze_nc, cli, tmp_path):
         assert notes["source_attrs"]["brain"] == json.loads(ds.attrs["brain"])
         assert notes["source_attrs"]["protocol"]["training"] == 200
         assert notes["source_attrs"]["command_line"] == ds.attrs["command_line"]
-        assert f.session_id == "sham_seed0" and f.source_script.startswith("neurorat ")
+        assert f.session_id == "plus-maze_sham_seed0" and f.source_script.startswith("neurorat ")
+        assert f.subject.subject_id == "rat-sham-seed0"
+        assert f.subject.species == "Rattus norvegicus"
 
 
 def test_simulate_output_one_file_per_condition_and_seed(simulated, tmp_path):
@@ -146,7 +162,7 @@ def test_simulate_output_one_file_per_condition_and_seed(simulated, tmp_path):
         io, f = read(path)
         with io:
             for name in ("stn", "gpe", "gpi"):
-                ts = f.processing["brain"][name]
+                ts = f.acquisition[name]
                 np.testing.assert_array_equal(ts.data[:], run[name].values)
                 assert "area basal_ganglia" in ts.description
                 assert "columns along axis 1 (channel): 1, 2, 3" in ts.comments
@@ -156,6 +172,8 @@ def test_simulate_output_one_file_per_condition_and_seed(simulated, tmp_path):
             assert notes["lesion"] == condition and notes["seed"] == seed
             assert notes["parameters"] == {"dopamine": 0.2}
             assert f.surgery == f"simulated lesion: {condition}"
+            assert f.subject is None  # a circuit without an animal has no subject
+            assert f.session_id == f"simulation_{condition}_seed{seed}"
 
 
 def test_recorded_study_one_file_per_condition_and_seed(cli, tmp_path):
@@ -174,7 +192,7 @@ def test_recorded_study_one_file_per_condition_and_seed(cli, tmp_path):
             run = ds.sel(condition=condition, seed=seed)
             io, f = read(path)
             with io:
-                gpi = f.processing["brain"]["gpi"]
+                gpi = f.acquisition["gpi"]
                 np.testing.assert_array_equal(gpi.data[:], run.rec_gpi.values)
                 assert "area basal_ganglia" in gpi.description
                 assert list(f.epochs.to_dataframe().phase) == [1, 2, 3, 4, 5]
@@ -191,7 +209,7 @@ def test_recorded_study_one_file_per_condition_and_seed(cli, tmp_path):
     io, f = read(one)
     with io:
         np.testing.assert_array_equal(
-            f.processing["brain"]["stn"].data[:], ds.rec_stn.sel(condition="no-stn", seed=7)
+            f.acquisition["stn"].data[:], ds.rec_stn.sel(condition="no-stn", seed=7)
         )
 
 
