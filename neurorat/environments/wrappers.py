@@ -23,7 +23,15 @@ and ``obs``. `PlusMaze` keeps the structured `Observation` for the brain and its
   trial: each arm pays once).
 
 ``reward`` is the task's: the battery's rise during the step, i.e. the arm's reward magnitude
-on the step the rat touches the end wall of a lit arm, else 0. ``done`` is the env's (the task
+on the step the rat touches the end wall of a lit arm, else 0.
+
+``metrics`` of `RLWrapper` are per-step counts, so that the sums Brax's ``EpisodeWrapper`` and
+evaluator report (``eval/episode_<name>``) are per-episode totals: ``reward`` (the step's
+reward), ``rewarded_visits`` (1 on a step that paid a reward), ``touches`` (end walls the rat
+began to touch this step), ``centre_entries`` (1 on a step that entered the centre sensor) and
+``arm_entries`` (1 on a step that left the centre sensor, into an arm). The env's own metrics
+(the true pose ``x``, ``y``, ``yaw``, ``battery``, ``phase_step``, ``upright``: levels, which
+summed over an episode mean nothing) move to ``info`` under the same names. ``done`` is the env's (the task
 never ends by itself; 1.0 only when the Brax rat tips over or goes non-finite), so episodes end
 where Brax's ``EpisodeWrapper`` truncates them at ``episode_length``.
 """
@@ -77,6 +85,28 @@ def flatten_observation(obs: Observation) -> jax.Array:
     return jnp.concatenate([jnp.reshape(x, batch + (-1,)).astype(jnp.float32) for x in leaves], -1)
 
 
+LEVELS = ("x", "y", "yaw", "battery", "phase_step", "upright")
+"""The env's metrics that are levels, not per-step counts: `RLWrapper` moves them to ``info``."""
+
+
+def episode_counts(reward, task, before=None) -> dict[str, jax.Array]:
+    """The per-step counts `RLWrapper` reports as ``metrics`` (module docstring), from the
+    step's reward and the task state after (``task``) and before (``before``; ``None`` at a
+    reset: every count 0)."""
+    zero = jnp.zeros((), jnp.float32)
+    if before is None:
+        names = ("reward", "rewarded_visits", "touches", "centre_entries", "arm_entries")
+        return dict.fromkeys(names, zero)
+    reward = jnp.asarray(reward, jnp.float32)
+    return {
+        "reward": reward,
+        "rewarded_visits": (reward > 0).astype(jnp.float32),
+        "touches": jnp.sum(task.touching & ~before.touching).astype(jnp.float32),
+        "centre_entries": task.centre_entered.astype(jnp.float32),
+        "arm_entries": (before.on_centre & ~task.on_centre).astype(jnp.float32),
+    }
+
+
 class RLWrapper(Wrapper):
     """`PlusMaze` as Brax's trainers expect it: a flat array observation and a resettable task.
 
@@ -89,8 +119,9 @@ class RLWrapper(Wrapper):
     ``action`` (left, right) in [-1, 1] is scaled by the robot's ``max_wheel_speed`` (so 1 is
     full speed forward); beyond that range the env clips it. The env's ``info["task"]``
     travels as ``pipeline_state["task"]`` (and is absent from ``info``), so Brax's
-    ``AutoResetWrapper`` resets it with the physics; ``reward``, ``done``, ``metrics`` and the
-    rest of ``info`` pass through unchanged.
+    ``AutoResetWrapper`` resets it with the physics; ``metrics`` are per-step counts whose
+    episode sums mean something (`episode_counts`) and the env's metrics (the pose, battery,
+    ...) are in ``info``; ``reward``, ``done`` and the rest of ``info`` pass through.
     """
 
     def __init__(self, env: Env, obs_key: str | None = None):
@@ -113,14 +144,19 @@ class RLWrapper(Wrapper):
             pipeline_state=state.pipeline_state["physics"],
             info=state.info | {"task": state.pipeline_state["task"]},
         )
-        return self._outer(self.env.step(inner, jnp.asarray(action) * self.max_wheel_speed))
+        before = state.pipeline_state["task"]
+        after = self.env.step(inner, jnp.asarray(action) * self.max_wheel_speed)
+        return self._outer(after, before)
 
-    def _outer(self, state: State) -> State:
+    def _outer(self, state: State, before=None) -> State:
         flat = flatten_observation(state.obs)
-        info = {k: v for k, v in state.info.items() if k != "task"}
+        task = state.info["task"]
+        levels = {f"{k}": v for k, v in state.metrics.items() if k in LEVELS}
+        info = {k: v for k, v in state.info.items() if k != "task"} | levels
         return state.replace(
-            pipeline_state={"physics": state.pipeline_state, "task": state.info["task"]},
+            pipeline_state={"physics": state.pipeline_state, "task": task},
             obs=flat if self.obs_key is None else {self.obs_key: flat},
+            metrics=episode_counts(state.reward, task, before),
             info=info,
         )
 

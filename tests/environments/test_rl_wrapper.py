@@ -209,3 +209,45 @@ def test_brax_ppo_trains_on_the_kinematic_plus_maze():
     for key in ("eval/episode_reward", "training/policy_loss", "training/v_loss"):
         assert key in metrics and math.isfinite(float(metrics[key])), key
     assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree_util.tree_leaves(params))
+
+
+def test_metrics_sum_to_per_episode_counts_and_the_pose_is_in_info():
+    """Brax's evaluator sums ``metrics`` over an episode (``eval/episode_<name>``): the sums are
+    the episode's reward, rewarded visits, touches, centre and arm entries, counted here from
+    the task state step by step; the pose (a level, meaningless summed) is in ``info``."""
+    from brax.envs.wrappers.training import EvalWrapper
+
+    wrapped = RLWrapper(RelightWrapper(ENV))
+    evaluator = EvalWrapper(brax_training_wrap(wrapped, episode_length=400))
+    steps = 400
+    # drive straight out of the centre along an arm and back, then turn: touches, entries
+    forward = jnp.tile(jnp.array([[1.0, 1.0]]), (40, 1))
+    turn = jnp.tile(jnp.array([[1.0, -1.0]]), (9, 1))
+    back = jnp.tile(jnp.array([[-1.0, -1.0]]), (40, 1))
+    pattern = jnp.concatenate([forward, back, turn])
+    actions = jnp.tile(pattern, (steps // pattern.shape[0] + 1, 1))[:steps]
+
+    def run(key):
+        state = evaluator.reset(key[None])
+
+        def step(state, action):
+            state = evaluator.step(state, action[None])
+            task = state.pipeline_state["task"]
+            return state, (state.reward[0], task.touching[0], task.on_centre[0],
+                           task.centre_entered[0], state.info["x"][0])  # fmt: skip
+
+        return jax.lax.scan(step, state, actions)
+
+    final, (reward, touching, on_centre, entered, x) = jax.jit(run)(jax.random.PRNGKey(2)[None][0])
+    sums = final.info["eval_metrics"].episode_metrics
+    reward, touching, on_centre = np.asarray(reward), np.asarray(touching), np.asarray(on_centre)
+    start = np.ones((1, 4), bool) & False
+    new_touches = np.sum(touching & ~np.concatenate([start, touching[:-1]]))
+    left_centre = np.sum(np.concatenate([[True], on_centre[:-1]]) & ~on_centre)
+    np.testing.assert_allclose(float(sums["reward"][0]), reward.sum(), rtol=1e-6)
+    assert float(sums["rewarded_visits"][0]) == np.sum(reward > 0)
+    assert float(sums["touches"][0]) == new_touches > 0
+    assert float(sums["arm_entries"][0]) == left_centre > 0
+    assert float(sums["centre_entries"][0]) == np.sum(np.asarray(entered))
+    assert not {"x", "y", "yaw", "battery", "upright"} & set(sums)
+    assert np.ptp(np.asarray(x)) > 0.3  # the true pose travels in info
