@@ -27,6 +27,7 @@ COMMANDS = {
     "plot": ("neurorat.cli.plot", "plot"),
     "describe": ("neurorat.cli.describe", "describe"),
     "export": ("neurorat.cli.export", "export"),
+    "animate": ("neurorat.cli.animate", "animate"),
 }
 
 
