@@ -3,6 +3,7 @@ the HTML film played in headless Chromium (skipped, naming it, without Chromium)
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 
@@ -78,19 +79,44 @@ def test_a_recording_without_the_rat_is_refused(tmp_path):
     assert result.exit_code == 2 and "not a full plus-maze recording" in result.output
 
 
+PLAY = """
+<script>
+  /* the test's own: press Play, then write how far the player got into the title */
+  setTimeout(function () {
+    var name = Object.keys(window).filter(function (k) {
+      return k.indexOf("anim") === 0 && window[k] && window[k].play_animation;
+    })[0];
+    var anim = window[name];
+    anim.play_animation();
+    setTimeout(function () {
+      document.title = "frame " + anim.current_frame + " of " + anim.frames.length;
+    }, 400);
+  }, 100);
+</script>
+"""
+
+
 def test_html_film_plays_in_headless_chromium(recording, tmp_path):
-    """Chromium opens the HTML film and runs its player: the page's JavaScript animation
-    object exists and its frames are decoded into the page (dumped DOM shows the player)."""
+    """Chromium opens the HTML film, its player shows the first frame, and after Play it has
+    moved on through the frames (the page's own JavaScript, nothing mocked)."""
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
         pytest.skip("Chromium is not installed (apt-get install -y chromium)")
     out = tmp_path / "run.html"
     assert animate(recording, "--out", out, "--from", "1", "--to", "1.5").exit_code == 0
+    page = tmp_path / "played.html"
+    page.write_text(out.read_text() + PLAY)
     result = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=3000",
-         "--dump-dom", out.as_uri()],
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+         "--no-first-run", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
+         "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
-    dom = result.stdout
-    assert "anim" in dom and "<img" in dom and "data:image/png;base64" in dom
+    title = re.search(r"<title>frame (\d+) of (\d+)</title>", result.stdout)
+    assert title is not None, result.stdout[:500]
+    played, frames = int(title.group(1)), int(title.group(2))
+    assert frames == 11 and played > 0
+    shown = re.search(r'<img id="_anim_img\w*"[^>]*src="data:image/png;base64', result.stdout)
+    assert shown is not None  # the player put a frame into the page
