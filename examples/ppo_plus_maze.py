@@ -7,7 +7,14 @@ return to the centre). Both are scored as reward per minute of simulated time: P
 evaluation episodes, the brain over its recall stage (after pre-training and guided training).
 
     python examples/ppo_plus_maze.py --out out/ppo_plus_maze.png     # ~1.5 min, 2-core CPU
-    python examples/ppo_plus_maze.py --small --out /tmp/ppo          # tests: tiny (PNG inside)
+    python examples/ppo_plus_maze.py --small --out /tmp/ppo          # tests (PNG inside)
+
+After training, the policy (deterministic: the mean action) and a uniformly random policy each
+run the same evaluation episodes (:data:`EVAL_EPISODES` from seed :data:`EVAL_SEED`, the
+training budget's episode length); the script prints both per-episode means with 95%
+intervals, for the reward and for the counts whose sums Brax reports (`RLWrapper`'s metrics:
+rewarded visits, touches, arm and centre entries). ``--small`` trains with seed 0 for
+:data:`SMALL` ``["timesteps"]`` environment steps.
 """
 
 from __future__ import annotations
@@ -27,7 +34,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 FULL = {"timesteps": 1_000_000, "envs": 64, "episode": 600, "evals": 11, "seeds": 3}
-SMALL = {"timesteps": 2_000, "envs": 4, "episode": 50, "evals": 2, "seeds": 2}
+SMALL = {"timesteps": 200_000, "envs": 32, "episode": 200, "evals": 3, "seeds": 2}
+EVAL_EPISODES = 64
+EVAL_SEED = 12345
+COUNTS = ("reward", "rewarded_visits", "touches", "arm_entries", "centre_entries")
 
 
 def brain_reward_rate(seeds, protocol) -> np.ndarray:
@@ -56,7 +66,7 @@ def train_ppo(size: dict, seed: int = 0):
         value_hidden_layer_sizes=(64, 64),
     )
     curve = []
-    ppo.train(
+    make_policy, params, _ = ppo.train(
         RLWrapper(RelightWrapper(maze_env)),
         num_timesteps=size["timesteps"],
         num_envs=size["envs"],
@@ -75,7 +85,56 @@ def train_ppo(size: dict, seed: int = 0):
         seed=seed,
         progress_fn=lambda step, m: curve.append((step, float(m["eval/episode_reward"]))),
     )
-    return np.array(curve), maze_env.control_dt
+    policy = make_policy(params, deterministic=True)
+    return np.array(curve), maze_env.control_dt, policy
+
+
+def evaluate(policy, size: dict, episodes: int = EVAL_EPISODES, seed: int = EVAL_SEED) -> dict:
+    """Per-episode sums of :data:`COUNTS` of ``policy`` (``None``: actions uniform in [-1,
+    1]) over ``episodes`` episodes of ``size["episode"]`` steps from ``seed``: ``{name:
+    (episodes,) array}``. The same seed gives both policies the same starts (headings and
+    reward mappings) and so the same episodes."""
+    import jax
+    import jax.numpy as jnp
+
+    from neurorat.environments import RelightWrapper, RLWrapper
+    from neurorat.experiments.plus_maze import PlusMazeExperiment
+
+    env = RLWrapper(RelightWrapper(PlusMazeExperiment("kinematic").env))
+
+    def episode(key):
+        start, act = jax.random.split(key)
+        state = env.reset(start)
+
+        def step(carry, k):
+            state, sums = carry
+            if policy is None:
+                action = jax.random.uniform(k, (2,), minval=-1.0, maxval=1.0)
+            else:
+                action, _ = policy(state.obs, k)
+            state = env.step(state, action)
+            sums = {n: sums[n] + state.metrics[n] for n in COUNTS}
+            return (state, sums), None
+
+        sums = dict.fromkeys(COUNTS, jnp.zeros(()))
+        keys = jax.random.split(act, size["episode"])
+        (_, sums), _ = jax.lax.scan(step, (state, sums), keys)
+        return sums
+
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    out = jax.jit(jax.vmap(episode))(keys)
+    return {n: np.asarray(v) for n, v in out.items()}
+
+
+def summary(values: np.ndarray) -> str:
+    """``mean [95% interval]`` of per-episode values (Student t over the episodes)."""
+    from scipy import stats
+
+    mean = float(np.mean(values))
+    half = float(
+        stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / np.sqrt(len(values))
+    )
+    return f"{mean:.2f} [{mean - half:.2f}, {mean + half:.2f}]"
 
 
 def output_file(out: Path) -> Path:
@@ -102,7 +161,11 @@ def main(argv=None):
         parser.error(error.format_message())
     protocol = PlusMazeProtocol(60, 60, 60) if args.small else PlusMazeProtocol()
 
-    curve, dt = train_ppo(size)
+    curve, dt, policy = train_ppo(size)
+    trained, uniform = evaluate(policy, size), evaluate(None, size)
+    print(f"evaluation, {EVAL_EPISODES} episodes of {size['episode']} steps (seed {EVAL_SEED}):")
+    for name in COUNTS:
+        print(f"  {name:>15}: PPO {summary(trained[name])}, random {summary(uniform[name])}")
     per_minute = 60 / (size["episode"] * dt)  # episode reward -> reward per minute
     brain = brain_reward_rate(range(size["seeds"]), protocol)
     for step, reward in curve:
@@ -131,7 +194,7 @@ def main(argv=None):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     print(f"wrote {path}")
-    return curve, brain
+    return curve, brain, trained, uniform
 
 
 if __name__ == "__main__":

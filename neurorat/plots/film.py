@@ -23,6 +23,7 @@ import math
 from pathlib import Path
 
 import matplotlib
+import matplotlib.artist
 
 matplotlib.use("Agg")  # noqa: E402 (films are written to files)
 import matplotlib.pyplot as plt
@@ -181,14 +182,27 @@ def film(ds, start=None, stop=None, *, every: int = 1, progress=None):
     return anim, fig, len(steps)
 
 
+class _Background(matplotlib.artist.Artist):
+    """The static part of a frame, drawn once and copied back into each new frame (the Agg
+    renderer's ``restore_region``, matplotlib's blitting primitive)."""
+
+    def __init__(self, region):
+        super().__init__()
+        self.region = region
+        self.set_zorder(-100)
+
+    def draw(self, renderer):
+        renderer.restore_region(self.region)
+
+
 def _freeze_background(fig, dynamic) -> None:
     """Draw everything that does not change (walls, landmarks, axes, tick labels, colour bar)
-    once into an image behind the figure and hide it, so that each frame draws only what
-    changes: a full redraw spends most of its time rasterising the same text again."""
+    once, hide it, and copy that picture into every frame before the artists that change are
+    drawn: a full redraw spends most of its time rasterising the same text again."""
     for artist in dynamic:
         artist.set_visible(False)
     fig.canvas.draw()
-    background = np.asarray(fig.canvas.buffer_rgba()).copy()
+    region = fig.canvas.copy_from_bbox(fig.bbox)
     keep = {id(a) for a in dynamic}
     for ax in fig.axes:
         ax.set_axis_off()
@@ -199,7 +213,7 @@ def _freeze_background(fig, dynamic) -> None:
         if ax.title is not None and id(ax.title) not in keep:
             ax.title.set_visible(False)
     fig.patch.set_visible(False)
-    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-10)
+    fig.add_artist(_Background(region))
     for artist in dynamic:
         artist.set_visible(True)
 
