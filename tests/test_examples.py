@@ -64,6 +64,22 @@ def test_plus_maze_lesion_study(tmp_path):
 
 @pytest.mark.slow
 def test_ppo_plus_maze(tmp_path):
-    stdout = run_example("ppo_plus_maze.py", tmp_path)
+    """``--small`` (seed 0, 200,000 environment steps, ~2.5 min on 2 cores) learns: over the
+    same 64 evaluation episodes the trained policy collects more reward than a uniformly
+    random one, with 95% intervals apart (measured: 3.75 [3.19, 4.31] against 0.00)."""
+    import re
+
+    stdout = run_example("ppo_plus_maze.py", tmp_path, timeout=600)
     assert (tmp_path / "ppo_plus_maze.png").stat().st_size > 10_000
     assert "PPO after" in stdout and "brain, recall stage" in stdout
+    number = r"(-?[\d.]+)"
+    interval = rf"{number} \[{number}, {number}\]"
+    found = {
+        name: [float(v) for v in m.groups()]
+        for name, *_ in [("reward",), ("rewarded_visits",)]
+        if (m := re.search(rf"{name}: PPO {interval}, random {interval}", stdout))
+    }
+    assert set(found) == {"reward", "rewarded_visits"}, stdout
+    ppo_mean, ppo_low, _, random_mean, _, random_high = found["reward"]
+    assert ppo_low > random_high and ppo_mean > random_mean + 1.0, found
+    assert found["rewarded_visits"][1] > found["rewarded_visits"][5]
