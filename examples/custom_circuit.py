@@ -66,7 +66,9 @@ def main(argv=None) -> dict:
     ds.gpi.sel(channel="ahead").plot.line(x="time", hue="condition", ax=ax)
     ax.set_title("GPi output of the most salient channel")
     fig.savefig(args.out / "gpi.png", dpi=120)
-    fig, _ = c.plot(lesion="stn")
+    from neurorat.circuits import plot_circuit
+
+    fig, _ = plot_circuit(c, lesion="stn")
     fig.savefig(args.out / "circuit.png", dpi=120)
     (args.out / "circuit.json").write_text(c.build().to_json(indent=1))  # exact, re-loadable
     plt.close("all")

@@ -29,6 +29,7 @@ from collections.abc import Iterable, Mapping
 import jax
 import numpy as np
 
+from neurorat._core.modules import pytree_dataclass
 from neurorat._core.names import unknown_name_message
 from neurorat.errors import ParameterError
 
@@ -234,7 +235,10 @@ def parameter_set(cls=None, *, pytree: bool = True):
                 object.__setattr__(self, name, value)
 
         cls.__post_init__ = __post_init__  # before dataclass(): its __init__ then calls it
-        cls = dataclasses.dataclass(frozen=True)(cls)
+        if pytree:
+            cls = pytree_dataclass(cls, checked=True)  # JAX rebuilds it unchecked
+        else:
+            cls = dataclasses.dataclass(frozen=True)(cls)
         specs = {}
         for f in dataclasses.fields(cls):
             if "parameter" not in f.metadata:
@@ -248,8 +252,6 @@ def parameter_set(cls=None, *, pytree: bool = True):
             spec.check(f.default, f"{cls.__name__}.{f.name}", convert=False)  # loud at import
             specs[f.name] = spec
         cls.__parameters__ = specs
-        if pytree:
-            _register(cls, specs)
         return cls
 
     return wrap if cls is None else wrap(cls)
@@ -267,28 +269,6 @@ def specs(cls_or_instance) -> dict[str, ParameterSpec]:
 def values(instance) -> dict:
     """A parameter set's values as plain JSON (field name -> value)."""
     return {name: _plain(getattr(instance, name)) for name in specs(instance)}
-
-
-def _register(cls, declared):
-    data = tuple(n for n, s in declared.items() if not s.static)
-    meta = tuple(n for n, s in declared.items() if s.static)
-
-    def flatten_with_keys(obj):
-        children = [(jax.tree_util.GetAttrKey(n), getattr(obj, n)) for n in data]
-        return children, tuple(getattr(obj, n) for n in meta)
-
-    def flatten(obj):
-        return [getattr(obj, n) for n in data], tuple(getattr(obj, n) for n in meta)
-
-    def unflatten(aux, children):
-        obj = object.__new__(cls)  # rebuilt by JAX: no checks (leaves may be tracers, sentinels)
-        for name, value in zip(data, children, strict=True):
-            object.__setattr__(obj, name, value)
-        for name, value in zip(meta, aux, strict=True):
-            object.__setattr__(obj, name, value)
-        return obj
-
-    jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
 
 
 # ------------------------------------------------------------------------------ a whole model

@@ -22,10 +22,10 @@ import numpy as np  # noqa: E402
 
 from neurorat.analysis import rate_map  # noqa: E402
 from neurorat.environments.maze import wall_segments  # noqa: E402
+from neurorat.environments.protocol import maze_for_brain  # noqa: E402
 from neurorat.experiments.plus_maze.experiment import (  # noqa: E402
     PlusMazeExperiment,
     PlusMazeProtocol,
-    maze_for_brain,
 )
 from neurorat.plots import rate_maps  # noqa: E402
 

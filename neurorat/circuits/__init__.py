@@ -10,7 +10,7 @@ from them is in :mod:`neurorat.models`).
 * :mod:`neurorat.circuits.plasticity`: learning rules for plastic projections.
 """
 
-from neurorat.circuits.builder import Circuit
+from neurorat.circuits.builder import Circuit, with_population
 from neurorat.circuits.compiler import (
     CircuitParams,
     CircuitState,
@@ -19,6 +19,7 @@ from neurorat.circuits.compiler import (
     lesion_gains,
 )
 from neurorat.circuits.description import CircuitDescription, as_description
+from neurorat.circuits.diagram import plot_circuit
 from neurorat.circuits.plasticity import (
     Hebbian,
     Imprint,
@@ -57,6 +58,8 @@ __all__ = [
     "as_description",
     "compile_circuit",
     "lesion_gains",
+    "plot_circuit",
     "register_type",
     "resolve_lesion",
+    "with_population",
 ]

@@ -362,10 +362,6 @@ class Circuit:
         """See :meth:`CircuitDescription.describe`."""
         return self.build().describe(file)
 
-    def plot(self, ax=None, lesion=None, **kwargs):
-        """See :meth:`CircuitDescription.plot`."""
-        return self.build().plot(ax=ax, lesion=lesion, **kwargs)
-
     def to_dict(self) -> dict:
         """See :meth:`CircuitDescription.to_dict`."""
         return self.build().to_dict()
@@ -542,3 +538,12 @@ def _check_transfer(name, transfer, width, pattern):
     if not math.isfinite(width) or width <= 0:
         raise CircuitError(f"width of {name!r} must be a positive number, got {width!r}")
     return width
+
+
+def with_population(circuit, name: str, population):
+    """A copy of ``circuit`` (a description or a builder) with the population object under
+    ``name`` replaced by one of the same size (e.g. a rate population swapped for a spiking
+    one), as a :class:`~neurorat.circuits.CircuitDescription`."""
+    return (
+        Circuit.from_description(as_description(circuit)).set_population(name, population).build()
+    )

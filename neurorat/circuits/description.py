@@ -13,11 +13,20 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
+import math
 
 import numpy as np
 
 from neurorat._core.names import unknown_name_message
 from neurorat.circuits.projection import Projection
+from neurorat.circuits.serialisation import (
+    FORMAT,
+    decode_object,
+    decode_value,
+    encode_array,
+    encode_object,
+)
 from neurorat.circuits.specs import Inclusion, InputSpec, ParameterSpec, PopulationSpec
 from neurorat.errors import CircuitError
 
@@ -196,14 +205,6 @@ class CircuitDescription:
         print(text, file=file)
         return text
 
-    def plot(self, ax=None, lesion=None, **kwargs):
-        """Draw the circuit graph (areas as boxes, excitatory arrows, inhibitory bars, lesioned
-        parts greyed out); see :func:`neurorat.circuits.diagram.plot_circuit`. Returns
-        ``(fig, ax)``."""
-        from neurorat.circuits.diagram import plot_circuit
-
-        return plot_circuit(self, ax=ax, lesion=lesion, **kwargs)
-
     def to_dict(self) -> dict:
         """A short JSON-able summary of the structure and default parameters (for provenance;
         :meth:`to_json` is the complete, exact form)."""
@@ -228,25 +229,14 @@ class CircuitDescription:
         }
 
     def to_json(self, indent: int | None = None) -> str:
-        """The complete description as JSON text; :meth:`from_json` reads it back equal."""
-        from neurorat.circuits.serialisation import to_json
-
+        """The complete description as JSON text; :meth:`from_json` reads it back equal (the
+        format: :mod:`neurorat.circuits.serialisation`)."""
         return to_json(self, indent)
 
     @staticmethod
     def from_json(text: str) -> CircuitDescription:
         """The description written by :meth:`to_json`."""
-        from neurorat.circuits.serialisation import from_json
-
         return from_json(text)
-
-    # ------------------------------------------------------------------ new values
-    def with_population(self, name: str, population) -> CircuitDescription:
-        """A copy with the population object under ``name`` replaced by one of the same size
-        (e.g. a rate population swapped for a spiking one)."""
-        from neurorat.circuits.builder import Circuit
-
-        return Circuit.from_description(self).set_population(name, population).build()
 
     def __repr__(self) -> str:
         plastic = len(self.plastic)
@@ -270,3 +260,152 @@ def as_description(circuit) -> CircuitDescription:
         f"expected a circuit (a neurorat Circuit or CircuitDescription), got "
         f"{type(circuit).__name__}"
     )
+
+
+# ------------------------------------------------------------------ JSON
+def description_to_data(d) -> dict:
+    """A :class:`~neurorat.circuits.CircuitDescription` as JSON-able data."""
+
+    def bound(x):
+        return None if math.isinf(x) else x
+
+    return {
+        "format": FORMAT,
+        "name": d.name,
+        "inputs": [
+            {
+                "name": s.name,
+                "size": s.size,
+                "dim": s.dim,
+                "coords": _coords(s.coords),
+                "area": s.area,
+            }
+            for s in d.input_specs
+        ],
+        "parameters": [
+            {
+                "name": s.name,
+                "default": s.default,
+                "low": bound(s.low),
+                "high": bound(s.high),
+                "doc": s.doc,
+            }
+            for s in d.parameter_specs
+        ],
+        "populations": [
+            {
+                "name": s.name,
+                "n": s.n,
+                "area": s.area,
+                "dim": s.dim,
+                "coords": _coords(s.coords),
+                "population": encode_object(s.population),
+            }
+            for s in d.population_specs
+        ],
+        "projections": [
+            {
+                "name": p.name,
+                "source": p.source,
+                "target": p.target,
+                "pattern": p.pattern,
+                "modulation": [[m, k] for m, k in p.modulation],
+                "weight": {"array": encode_array(p.weight)},
+                "transfer": p.transfer,
+                "width": p.width,
+                "rule": None if p.rule is None else encode_object(p.rule),
+                "modulator": p.modulator,
+            }
+            for p in d.projection_specs
+        ],
+        "included": [
+            {
+                "circuit": i.circuit,
+                "prefix": i.prefix,
+                "sources": [list(pair) for pair in i.sources],
+                "area": i.area,
+            }
+            for i in d.included
+        ],
+    }
+
+
+def description_from_data(data: dict):
+    """Rebuild a description from :func:`description_to_data`'s output."""
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise CircuitError(
+            f"not a neurorat circuit description (format {found!r}, need {FORMAT!r})"
+        )
+
+    def tup(coords):
+        return None if coords is None else tuple(coords)
+
+    def bound(x, default):
+        return default if x is None else float(x)
+
+    return CircuitDescription(
+        name=data["name"],
+        input_specs=tuple(
+            InputSpec(s["name"], s["size"], s["dim"], tup(s["coords"]), s.get("area"))
+            for s in data["inputs"]
+        ),
+        population_specs=tuple(
+            PopulationSpec(
+                s["name"],
+                s["n"],
+                s["area"],
+                s["dim"],
+                tup(s["coords"]),
+                decode_object(s["population"]),
+            )
+            for s in data["populations"]
+        ),
+        projection_specs=tuple(
+            Projection(
+                p["name"],
+                p["source"],
+                p["target"],
+                p["pattern"],
+                tuple((m, float(k)) for m, k in p["modulation"]),
+                decode_value(p["weight"]),
+                p["transfer"],
+                p["width"],
+                None if p["rule"] is None else decode_object(p["rule"]),
+                p["modulator"],
+            )
+            for p in data["projections"]
+        ),
+        parameter_specs=tuple(
+            ParameterSpec(
+                s["name"],
+                float(s["default"]),
+                bound(s["low"], -math.inf),
+                bound(s["high"], math.inf),
+                s["doc"],
+            )
+            for s in data["parameters"]
+        ),
+        included=tuple(
+            Inclusion(i["circuit"], i["prefix"], tuple(tuple(p) for p in i["sources"]), i["area"])
+            for i in data["included"]
+        ),
+    )
+
+
+def to_json(d, indent: int | None = None) -> str:
+    """The description ``d`` as JSON text (see the module docstring for the format)."""
+    return json.dumps(description_to_data(d), indent=indent, allow_nan=False)
+
+
+def from_json(text: str):
+    """The description written by :func:`to_json`."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise CircuitError(f"not a circuit description: invalid JSON ({error})") from None
+    return description_from_data(data)
+
+
+def _coords(coords):
+    return None if coords is None else list(coords)

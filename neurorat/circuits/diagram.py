@@ -1,6 +1,6 @@
 """Circuit diagrams: the graph of a :class:`~neurorat.circuits.Circuit` drawn with matplotlib.
 
-:func:`plot_circuit` (also ``circuit.plot()``) draws inputs (squares) and populations (circles,
+:func:`plot_circuit` draws inputs (squares) and populations (circles,
 area growing with the unit count) grouped into their brain areas, laid out left to right in the
 direction data flows; excitatory projections end in arrow heads, inhibitory ones in flat bars,
 and the line style says how units connect (one-to-one, diffuse, lateral, matrix). A lesion in

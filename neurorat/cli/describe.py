@@ -120,8 +120,9 @@ def describe(ctx, circuit_name, variant, channels, lesions, out, fmt, neurons,
     import matplotlib.pyplot as plt
 
     from neurorat._core.atomic import atomic_path
+    from neurorat.circuits import plot_circuit
 
-    fig, _ = circuit.plot(lesion=None if lesion.is_sham else lesion)
+    fig, _ = plot_circuit(circuit, lesion=None if lesion.is_sham else lesion)
     try:
         with atomic_path(out) as tmp:
             fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=dpi)

@@ -236,7 +236,7 @@ def _maze_walls():
         import numpy as np
 
         from neurorat.environments.maze import wall_segments
-        from neurorat.experiments.plus_maze.experiment import maze_for_brain
+        from neurorat.environments.protocol import maze_for_brain
 
         return [np.array([a, b], float)[:, :2] for a, b in wall_segments(maze_for_brain())]
     except Exception:  # an outline is decoration; never fail the plot for it
@@ -343,7 +343,7 @@ def _event_mask(ds, event):
         prev = np.vstack([lit[:1], lit[:-1]])
         mask = (prev & ~lit).any(axis=1) if event == "light-off" else (~prev & lit).any(axis=1)
     elif event == "arm-entry":
-        from neurorat.experiments.plus_maze.experiment import maze_for_brain
+        from neurorat.environments.protocol import maze_for_brain
 
         half = maze_for_brain().arm_width / 2  # the centre square where the arms cross
         inside = (np.abs(ds.x.values) < half) & (np.abs(ds.y.values) < half)

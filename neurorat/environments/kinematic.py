@@ -14,15 +14,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import jax
 import jax.numpy as jnp
 
+from neurorat._core.modules import pytree_dataclass
 from neurorat.environments.geometry import closest_points, wrap_angle
 from neurorat.environments.maze import Maze, Robot, as_jax, wall_segments
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class KinematicState:
     """Pipeline state of the kinematic backend.
 

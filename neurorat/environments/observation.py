@@ -12,11 +12,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-
-import jax
 import jax.numpy as jnp
 
+from neurorat._core.modules import pytree_dataclass
 from neurorat.environments.geometry import wrap_angle
 from neurorat.environments.maze import Maze
 from neurorat.environments.task import TaskState
@@ -24,8 +22,7 @@ from neurorat.environments.touch import centre_floor, whiskers
 from neurorat.environments.vision import Vision, look
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Observation:
     """What the rat senses after a step (see the module docstring)."""
 

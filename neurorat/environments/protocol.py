@@ -31,6 +31,7 @@ import numpy as np
 from neurorat._core.modules import pytree_dataclass
 from neurorat._core.sorting import argsort
 from neurorat.environments.base import Env, State, Wrapper
+from neurorat.environments.maze import Maze
 from neurorat.environments.task import set_arm_rewards, set_lights
 
 
@@ -58,6 +59,14 @@ class PlusMazeProtocol:
         """Stage index (0, 1, 2) of each 0-based step."""
         a, b = self.boundaries
         return (np.asarray(step) >= a).astype(int) + (np.asarray(step) >= b).astype(int)
+
+
+def maze_for_brain() -> Maze:
+    """The maze of the replication: arms 0.40 m wide (room for the 0.12 m robot and its
+    whiskers to turn), a centre lamp 0.16 m across, and whisker-range touches -- a touch of the
+    end wall's panel counts when the bumper is within 4 cm of it (whisker contact), before the
+    collision reflex backs off."""
+    return Maze(arm_width=0.40, panel_width=0.25, touch_margin=0.04, beacon_radius=0.08)
 
 
 @pytree_dataclass

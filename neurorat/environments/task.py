@@ -13,17 +13,16 @@ from __future__ import annotations
 
 import dataclasses
 
-import jax
 import jax.numpy as jnp
 
+from neurorat._core.modules import pytree_dataclass
 from neurorat.environments.base import State
 from neurorat.environments.geometry import segment_distances
 from neurorat.environments.maze import Maze, as_jax, end_wall_index, wall_segments
 from neurorat.environments.touch import centre_floor
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class TaskState:
     """State of the task (lives in ``State.info["task"]``).
 

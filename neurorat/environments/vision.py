@@ -26,12 +26,11 @@ have fixed slots (labeled).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
-import jax
 import jax.numpy as jnp
 
+from neurorat._core.modules import pytree_dataclass
 from neurorat._core.sorting import argsort
 from neurorat.environments.geometry import ray_segment_hits, wrap_angle
 from neurorat.environments.maze import Maze, as_jax, panel_segments, wall_segments
@@ -44,8 +43,7 @@ SAMPLES = 7
 PANEL_TOP_FRACTION = 0.95
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Vision:
     """What the eyes report (see the module docstring for the meaning of each field).
 

@@ -625,7 +625,7 @@ def _population_component(name, nid, pop, gain) -> ET.Element:
         raise NeuroMLError(
             f"population {name!r} is a spiking {kind} population: the NeuroML export writes "
             "rate units joined by continuous (graded) projections, which cannot carry spikes; "
-            "swap in a LeakyIntegrator (circuit.with_population) to export the circuit"
+            "swap in a LeakyIntegrator (neurorat.circuits.with_population) to export the circuit"
         )
     if kind != "LeakyIntegrator":
         raise NeuroMLError(

@@ -17,6 +17,7 @@ from neurorat.circuits import (
     ThreeFactor,
     compile_circuit,
     register_type,
+    with_population,
 )
 from neurorat.models.gpr import basal_ganglia
 from neurorat.models.rat import brain_circuit
@@ -68,7 +69,7 @@ def test_a_changed_value_is_a_different_description():
     assert basal_ganglia(6) == d  # built twice: equal values
     assert basal_ganglia(6, weights={"stn->gpi": 0.9000001}) != d
     assert basal_ganglia(6, thresholds={"gpi": -0.21}) != d
-    assert d.with_population("stn", LIF(6)) != d
+    assert with_population(d, "stn", LIF(6)) != d
     assert len({d, basal_ganglia(6), basal_ganglia(5)}) == 2
 
 

@@ -74,7 +74,7 @@ def test_signs_and_patterns_are_distinguished():
 
 
 def test_lesioned_parts_are_greyed(rat):
-    _, ax = rat.plot(lesion="amygdala+dorsal.stn=0.5+vision->ventral_salience")
+    _, ax = plot_circuit(rat, lesion="amygdala+dorsal.stn=0.5+vision->ventral_salience")
     nodes, arrows = drawn(ax, "node:"), drawn(ax, "projection:")
     grey = COLOURS["lesioned"]
     assert to_hex(nodes["amygdala"].get_facecolor()) == "#e6e6e6"
@@ -147,7 +147,7 @@ def test_variants_self_loops_and_custom_circuits_draw():
     c.add_population("a", LeakyIntegrator(2, tau=0.02, output=Ramp()))
     c.add_population("b", LeakyIntegrator(2, tau=0.02, output=Ramp()))
     c.connect("drive", "a").connect("a", "b", -1.0).connect("b", "a", 0.5)
-    _, ax = c.plot()
+    _, ax = plot_circuit(c)
     assert set(drawn(ax, "projection:")) == {"drive->a", "a->b", "b->a"}
     with pytest.raises(ValueError, match="layout"):
         plot_circuit(c, layout="circular")

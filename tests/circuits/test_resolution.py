@@ -8,7 +8,7 @@ import pytest
 
 import neurorat as nr
 from neurorat import Lesion, LesionError
-from neurorat.circuits import ResolvedLesion, compile_circuit, resolve_lesion
+from neurorat.circuits import ResolvedLesion, compile_circuit, plot_circuit, resolve_lesion
 from neurorat.models.gpr import basal_ganglia
 from neurorat.models.rat import brain_circuit
 
@@ -60,7 +60,7 @@ def test_a_resolved_lesion_is_used_as_it_is(count_resolutions):
     assert resolve_lesion(r, basal_ganglia(3)) is r  # an equal circuit built again
     compile_circuit(bg, 0.001).params(r)
     nr.simulate(bg, {"salience": [0.5, 0.2, 0.0]}, 0.001, duration=0.1, lesion=r)
-    bg.plot(lesion=r)
+    plot_circuit(bg, lesion=r)
     assert len(count_resolutions) == 2
     with pytest.raises(LesionError, match="resolved against circuit 'basal_ganglia\\[gpr2001\\]'"):
         resolve_lesion(r, basal_ganglia(4))

@@ -34,19 +34,20 @@ def write_figures(images: Path) -> list[Path]:
     """Draw the site's circuit figures into ``images`` (what ``make docs`` does)."""
     import matplotlib.pyplot as plt
 
+    from neurorat.circuits import plot_circuit
     from neurorat.models.rat import brain_circuit
 
     images.mkdir(parents=True, exist_ok=True)
     brain = brain_circuit()
     written = []
     for name, lesion in (("rat_brain", None), ("rat_brain_lesioned", "amygdala+ventral.stn=0.5")):
-        fig, _ = brain.plot(lesion=lesion)
+        fig, _ = plot_circuit(brain, lesion=lesion)
         fig.savefig(images / f"{name}.png", dpi=110)
         plt.close(fig)
         written.append(images / f"{name}.png")
     namespace: dict = {}
     exec(_tutorial_circuit_code(), namespace)
-    fig, _ = namespace["c"].plot(lesion="stn")
+    fig, _ = plot_circuit(namespace["c"], lesion="stn")
     fig.savefig(images / "tutorial_circuit.png", dpi=110)
     plt.close(fig)
     written.append(images / "tutorial_circuit.png")

@@ -22,7 +22,17 @@ def test_spiking_page_example_runs():
     assert namespace["circuit_substeps"](namespace["config"]) == 500
 
 
-def test_spiking_figures_are_committed():
+def test_spiking_figures_are_committed_shown_and_drawn():
+    # each figure decodes as an image of a plot (many colours, not a blank canvas) and the
+    # page shows it
+    import matplotlib.image
+
+    page = (DOCS / "spiking.md").read_text()
     for name in ("spiking_convergence.png", "spiking_selection.png", "spiking_rat_raster.png",
                  "spiking_rat_peth.png"):  # fmt: skip
-        assert (DOCS / "images" / name).stat().st_size > 10_000, name
+        image = matplotlib.image.imread(DOCS / "images" / name)
+        assert image.ndim == 3 and min(image.shape[:2]) >= 200, name
+        pixels = image[..., :3].reshape(-1, 3)
+        assert len(np.unique(np.round(pixels * 255), axis=0)) > 50, name  # drawn, not blank
+        assert pixels.std() > 0.05, name
+        assert f"images/{name}" in page, name

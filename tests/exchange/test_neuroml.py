@@ -15,7 +15,7 @@ import neuroml.utils
 import numpy as np
 import pytest
 
-from neurorat.circuits import Circuit
+from neurorat.circuits import Circuit, with_population
 from neurorat.circuits.projection import project
 from neurorat.exchange import (
     NeuroMLError,
@@ -161,13 +161,13 @@ def test_a_windowed_lesion_is_refused_before_writing(tmp_path, lesion, words):
 
 
 def test_what_lems_here_cannot_express_is_refused_with_the_population(tmp_path):
-    spiking = basal_ganglia(6).with_population("stn", LIF(6))
+    spiking = with_population(basal_ganglia(6), "stn", LIF(6))
     with pytest.raises(NeuroMLError, match=r"population 'stn' is a spiking LIF population"):
         to_neuroml(spiking, tmp_path / "bg.nml")
-    noisy = basal_ganglia(6).with_population("gpe", LeakyIntegrator(6, noise=0.1))
+    noisy = with_population(basal_ganglia(6), "gpe", LeakyIntegrator(6, noise=0.1))
     with pytest.raises(NeuroMLError, match=r"population 'gpe' has input noise \(noise=0.1\)"):
         to_neuroml(noisy, tmp_path / "bg.nml")
-    per_unit = basal_ganglia(6).with_population("gpi", LeakyIntegrator(6, tau=np.full(6, 0.04)))
+    per_unit = with_population(basal_ganglia(6), "gpi", LeakyIntegrator(6, tau=np.full(6, 0.04)))
     with pytest.raises(NeuroMLError, match=r"population 'gpi' has one tau per unit"):
         to_neuroml(per_unit, tmp_path / "bg.nml")
     with pytest.raises(NeuroMLError, match=r"bg.xml' has extension '.xml'.*'.nml'"):

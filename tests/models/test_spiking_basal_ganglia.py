@@ -6,7 +6,7 @@ import pytest
 
 from neurorat import simulate
 from neurorat._core.seeds import SeedError
-from neurorat.circuits import Circuit, CircuitDescription
+from neurorat.circuits import Circuit, CircuitDescription, plot_circuit
 from neurorat.errors import CircuitError
 from neurorat.experiments.selection.experiment import selection_schema
 from neurorat.models.gpr import THRESHOLDS, VARIANTS, basal_ganglia
@@ -83,8 +83,11 @@ def test_lesioned_like_the_rate_circuit(small):
 
 
 def test_drawn_like_the_rate_circuit(small):
-    fig, ax = small.plot(lesion="stn")
-    assert fig is not None and ax.get_title() == basal_ganglia().plot(lesion="stn")[1].get_title()
+    fig, ax = plot_circuit(small, lesion="stn")
+    assert (
+        fig is not None
+        and ax.get_title() == plot_circuit(basal_ganglia(), lesion="stn")[1].get_title()
+    )
     plt.close("all")
     assert "LIFPool" in small.describe(file=open("/dev/null", "w"))
 

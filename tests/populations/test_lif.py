@@ -35,9 +35,19 @@ def test_rate_matches_analytic_formula():
 
 
 def test_refractory_period_caps_rate():
-    pop = LIF(1, refractory=0.005)
-    spikes, _ = run(pop, jnp.array([1000.0]), 1e-4, 10000)
-    assert spikes.sum() / 1.0 <= 1 / 0.005 + 1
+    # a strong drive fires as fast as the refractory period lets it: the counted rate sits at
+    # the analytic rate (with the refractory period in it), just under the cap of 1 / 5 ms, and
+    # far above the same neuron's rate without a refractory period halved
+    pop = LIF(2, refractory=0.005)
+    drive = jnp.array([1000.0, 3.0])
+    spikes, _ = run(pop, drive, 1e-4, 10000)
+    counted = np.asarray(spikes.sum(axis=0)) / 1.0
+    analytic = np.asarray(pop.steady_rate(drive))
+    assert counted[0] <= 1 / 0.005 + 1
+    assert counted[0] > 0.9 / 0.005  # the cap binds: not a neuron that never fires
+    np.testing.assert_allclose(counted, analytic, rtol=0.05, atol=1.0)
+    free = np.asarray(LIF(2, refractory=0.0).steady_rate(drive))
+    assert free[0] > 10 * counted[0] and free[1] > counted[1] > 0
 
 
 def test_same_interface_as_rate_population():

@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neurorat.experiments.plus_maze import experiment as plus_maze
+from neurorat.environments import protocol
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
 from neurorat.runtime import cache
 from neurorat.runtime import export as _export
@@ -140,7 +140,7 @@ def test_the_plus_maze_configuration_changes_the_key_and_its_parameter_values_do
     assert base == _key(changed)
     small = PlusMazeExperiment("kinematic", protocol=SHORT, parameters={"brain.capacity": 64})
     assert base != _key(small)  # the brain's configuration (its structure)
-    maze = plus_maze.maze_for_brain()
+    maze = protocol.maze_for_brain()
     wider = type(maze)(**{**maze.__dict__, "arm_width": 0.5})
     assert base != _key(PlusMazeExperiment("kinematic", protocol=SHORT, maze=wider))
     metrics = PlusMazeExperiment("kinematic", protocol=SHORT)

@@ -191,12 +191,20 @@ def test_no_training_learning_window_is_exactly_the_training_stage(protocol):
     np.testing.assert_array_equal(inside, protocol.stage_of(steps) == 1)
 
 
-def test_the_replication_api_loads_lazily_from_neurorat_studies():
-    import neurorat.studies as studies
-    from neurorat.studies import replication
+def test_the_replication_api_loads_lazily_from_neurorat_studies(table):
+    # importing neurorat.studies does not load the replication module; its names, loaded on
+    # first use, compute the same table and conditions as the module's own
+    import subprocess
+    import sys
 
-    assert "replication_table" in studies.__all__
-    assert studies.REPLICATION_CONDITIONS["sham"] == "sham"
-    assert studies.replication_table is replication.replication_table
+    probe = "import sys, neurorat.studies; print('neurorat.studies.replication' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    import neurorat.studies as studies
+
+    again = studies.replication_table(study(**PATTERN), n_resamples=RESAMPLES)
+    for field in ("value", "ci_low", "ci_high", "difference", "p_value"):
+        np.testing.assert_allclose(again[field].values, table[field].values, equal_nan=True)
+    assert studies.REPLICATION_CONDITIONS == replication_conditions()
     with pytest.raises(AttributeError, match="no attribute 'replicate_table'"):
         studies.replicate_table  # noqa: B018

@@ -29,7 +29,7 @@ import xarray as xr
 from neurorat._core.seeds import check_seed, check_seeds
 from neurorat.environments import Maze, PlusMaze
 from neurorat.environments.constants import DEFAULT_PHYSICS, DEFAULT_REWARDS, STAGES
-from neurorat.environments.protocol import PlusMazeProtocol, TaskProtocol
+from neurorat.environments.protocol import PlusMazeProtocol, TaskProtocol, maze_for_brain
 from neurorat.experiments.calibration import resting_levels
 from neurorat.experiments.plus_maze.records import plus_maze_schema
 from neurorat.models.rat import BrainConfig, RatBrain
@@ -55,13 +55,6 @@ groups of at most :data:`~neurorat.runtime.lanes.ONE_KERNEL_LANES` lanes, run si
 a thread per core; any other recording keeps XLA's default runtime, which compiles faster,
 and its traced program is kept on disk (:mod:`neurorat.runtime.export`); off the CPU a batch
 runs whole."""
-
-
-def maze_for_brain() -> Maze:
-    """The maze of the replication: arms 0.40 m wide (room for the 0.12 m robot and its whiskers
-    to turn), a centre lamp 0.16 m across, and whisker-range touches -- a touch of the end wall's panel counts when the
-    bumper is within 4 cm of it (whisker contact), before the collision reflex backs off."""
-    return Maze(arm_width=0.40, panel_width=0.25, touch_margin=0.04, beacon_radius=0.08)
 
 
 class PlusMazeExperiment:

@@ -183,7 +183,7 @@ def spike_count_variables(circuit) -> tuple[Variable, ...]:
 def default_plus_maze_schema() -> Schema:
     """:func:`plus_maze_schema` of the default experiment (the paper's protocol, the default
     brain and the replication's maze); builds the circuit, compiles nothing."""
-    from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol, maze_for_brain
+    from neurorat.environments.protocol import PlusMazeProtocol, maze_for_brain
     from neurorat.models.rat.anatomy import brain_circuit, brain_records
 
     landmarks = [lm.name for lm in maze_for_brain().landmarks]
