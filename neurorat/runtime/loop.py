@@ -188,67 +188,80 @@ def run(
     steps = int(steps)
     if steps < 1:
         raise ValueError(f"a run needs at least one step, got {steps}")
-    state = _compiled(program)
-    fn = state.call
-    hosted = isinstance(carry, HostLanes)
-    if groups > 1 and (not hosted or program.outputs_axis != 0 or len(program.batch) != 1):
-        raise ValueError("groups of lanes need HostLanes and a program over one axis of lanes")
-    if hosted:
-        size = carry.lanes // groups
-
-        def part(lanes: HostLanes, g):
-            return lanes.device_tree(slice(g * size, (g + 1) * size))
-
-        params = [part(params, g) for g in range(groups)]
-        carries = [part(carry, g) for g in range(groups)]
-    else:
-        params, carries = [params], [carry]
-    inputs = dict(inputs or {})
-    workers = min(groups, cores())
-    pool = ThreadPoolExecutor(workers) if workers > 1 else None
-    time_axis, every = program.time_axis, recording.every
-
-    def run_group(g, c, xs):
-        c, out = fn(params[g], c, xs)
-        out = jax.tree.map(np.asarray, out)
-        if every > 1:
-            out = {k: np.take(v, np.arange(every - 1, v.shape[time_axis], every), axis=time_axis)
-                   for k, v in out.items()}  # fmt: skip
-        return c, out
-
-    def run_chunk(cs, begin, stop):
-        xs = {
-            "step": jnp.arange(begin, stop, dtype=jnp.int32),
-            "inputs": {k: jax.lax.slice_in_dim(v, begin, stop, axis=inputs_time_axis)
-                       for k, v in inputs.items()},
-        }  # fmt: skip
-        if pool is None:
-            results = [run_group(g, c, xs) for g, c in enumerate(cs)]
-        else:
-            shape = (size, stop - begin)
-            first = [] if shape in state.shapes else [run_group(0, cs[0], xs)]
-            state.shapes.add(shape)
-            rest = range(len(first), groups)
-            results = first + list(pool.map(run_group, rest, cs[len(first) :], [xs] * len(rest)))
-        cs = [c for c, _ in results]
-        outs = [out for _, out in results]
-        joined = outs[0] if len(outs) == 1 else jax.tree.map(lambda *xs: np.concatenate(xs), *outs)
-        return cs, joined
-
+    chunks = _Chunks(_compiled(program), program, params, carry, groups, dict(inputs or {}),
+                     inputs_time_axis, recording.every)  # fmt: skip
     keep = None if spool is None else (lambda begin, _, out: spill(spool, begin, out))
     try:
         carries, pieces = scan_in_chunks(
-            run_chunk, carries, steps, recording.chunk(steps, _shows(meter), chunk_steps),
+            chunks, chunks.carries, steps, recording.chunk(steps, _shows(meter), chunk_steps),
             meter=meter, what=what or program.name, note=note, keep=keep,
         )  # fmt: skip
     finally:
-        if pool is not None:
-            pool.shutdown()
+        chunks.close()
     join = np.concatenate if spool is None else concatenate_on_disk
-    records = {k: join([p[k] for p in pieces], axis=time_axis) for k in pieces[0]}
+    records = {k: join([p[k] for p in pieces], axis=program.time_axis) for k in pieces[0]}
     final = carries[0] if len(carries) == 1 else jax.tree.map(
         lambda *xs: jnp.concatenate(xs), *carries)  # fmt: skip
     return final, records
+
+
+class _Chunks:
+    """The chunks of one run: each call ``(carries, begin, stop) -> (carries, records)`` runs
+    the steps ``[begin, stop)`` of every group of lanes (:func:`run`'s docstring), on a thread
+    pool when there are several groups, and keeps every ``every``-th step of the records."""
+
+    def __init__(self, compiled_: _Compiled, program: Program, params, carry, groups: int,
+                 inputs: dict, inputs_time_axis: int, every: int):  # fmt: skip
+        hosted = isinstance(carry, HostLanes)
+        if groups > 1 and (not hosted or program.outputs_axis != 0 or len(program.batch) != 1):
+            raise ValueError("groups of lanes need HostLanes and a program over one axis of lanes")
+        self.compiled, self.groups, self.every = compiled_, groups, every
+        self.inputs, self.inputs_time_axis = inputs, inputs_time_axis
+        self.time_axis = program.time_axis
+        if hosted:  # each group's lanes go to the device as they are needed
+            self.size = carry.lanes // groups
+            lanes = [slice(g * self.size, (g + 1) * self.size) for g in range(groups)]
+            self.params = [params.device_tree(s) for s in lanes]
+            self.carries = [carry.device_tree(s) for s in lanes]
+        else:
+            self.size, self.params, self.carries = None, [params], [carry]
+        workers = min(groups, cores())
+        self.pool = ThreadPoolExecutor(workers) if workers > 1 else None
+
+    def group(self, g, carry, xs):
+        """Run group ``g``'s lanes over the steps of ``xs``; its records on the host."""
+        carry, out = self.compiled.call(self.params[g], carry, xs)
+        out = jax.tree.map(np.asarray, out)
+        if self.every > 1:
+            axis, every = self.time_axis, self.every
+            out = {k: np.take(v, np.arange(every - 1, v.shape[axis], every), axis=axis)
+                   for k, v in out.items()}  # fmt: skip
+        return carry, out
+
+    def __call__(self, carries, begin, stop):
+        xs = {
+            "step": jnp.arange(begin, stop, dtype=jnp.int32),
+            "inputs": {k: jax.lax.slice_in_dim(v, begin, stop, axis=self.inputs_time_axis)
+                       for k, v in self.inputs.items()},
+        }  # fmt: skip
+        if self.pool is None:
+            results = [self.group(g, c, xs) for g, c in enumerate(carries)]
+        else:  # a chunk length not run before: its first group alone compiles the program
+            shape = (self.size, stop - begin)
+            first = [] if shape in self.compiled.shapes else [self.group(0, carries[0], xs)]
+            self.compiled.shapes.add(shape)
+            rest = range(len(first), self.groups)
+            results = first + list(
+                self.pool.map(self.group, rest, carries[len(first) :], [xs] * len(rest))
+            )
+        outs = [out for _, out in results]
+        joined = outs[0] if len(outs) == 1 else jax.tree.map(lambda *x: np.concatenate(x), *outs)
+        return [c for c, _ in results], joined
+
+    def close(self) -> None:
+        """Stop the thread pool."""
+        if self.pool is not None:
+            self.pool.shutdown()
 
 
 def _shows(meter) -> bool:

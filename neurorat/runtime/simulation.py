@@ -106,6 +106,7 @@ def simulate(
     ``conditions``, a dict condition label -> its parameters. (``structure`` keeps the
     circuit's definition, with its default parameters.)
     """
+    # over 80 lines for its docstring (the reference of every parameter); the body is ~30
     description = as_description(circuit)
     dt = check_dt(dt)
     xs, n_steps, n_batch = _prepare_inputs(description, inputs, dt, duration, batch_dim)
@@ -120,66 +121,20 @@ def simulate(
         )
 
     compiled = compile_circuit(description, dt)
-    if params is None:
-        lesions = batch if batch is not None else [lesion]
-        checks = {"steps": n_steps, "what": "the simulation"}
-        resolved = [  # a condition resolved already is reused, never resolved again
-            each.reused(description, dt, **checks)
-            if isinstance(each, ResolvedLesion)
-            else resolve_lesion(each, description, dt, **checks)
-            for each in lesions
-        ]
-        entries = max(r.entries for r in resolved)
-        stacked = [compiled.params(r, entries=entries) for r in resolved]
-        params = stacked[0] if batch is None else _stack(stacked)
-        used = [r.parameter_values() for r in resolved]
-        used = used[0] if batch is None else dict(zip(names, used, strict=True))
-        label = str(resolved[0]) if batch is None else json_attr(names)
-    else:
-        used = {k: np.asarray(v).tolist() for k, v in params.parameters.items()}
-        label = str(Lesion())
-
+    params, used, label = _condition_params(compiled, params, lesion, batch, names, n_steps)
     batched = (n_batch is not None, seeds is not None, batch is not None)
-    where = gains_at(params.lesion_table)
-    program = circuit_program(compiled, tuple(record), *batched, where)
-    keys = [jax.random.PRNGKey(s) for s in (seeds or [seed])]
-    init = jax.vmap(lambda k: compiled.initial_state(k))(jnp.stack(keys))
-    if seeds is None:
-        init = jax.tree.map(lambda a: a[0], init)
-    if n_batch is not None:
-        init = _broadcast(init, n_batch, axis=1 if seeds is not None else 0)
-    if batch is not None:
-        init = _broadcast(init, len(batch), axis=0)
+    program = circuit_program(compiled, tuple(record), *batched, gains_at(params.lesion_table))
+    init = _initial_state(compiled, seed, seeds, n_batch, batch)
     _, records = run(
         program, params, init, n_steps, inputs=xs, inputs_time_axis=1 if n_batch is not None else 0,
         recording=recording, meter=meter, what=f"simulate {description.name}",
         chunk_steps=None if meter is None else 5000,
     )  # fmt: skip
-    kept = recording.kept(n_steps)
-
-    batch_dims = []
-    coords: dict[str, object] = {}
-    if batch is not None:
-        batch_dims.append("condition")
-        coords["condition"] = names
-    if seeds is not None:
-        batch_dims.append("seed")
-        coords["seed"] = seeds
-    if n_batch is not None:
-        batch_dims.append(batch_dim)
-        coords[batch_dim] = np.arange(n_batch)
-    t_axis = len(batch_dims)
-    every = recording.every
-    coords["time"] = ("time", (np.arange(kept) * every + every) * dt, {"units": "s"})
-    data_vars = {}
-    for name in record:  # the runner keeps time first: move it behind the batch dims (a view)
-        values = np.moveaxis(records[name], 0, t_axis)
-        unit_dims = _unit_dims(description, name)
-        data_vars[name] = ((*batch_dims, "time", *(dim for dim, _ in unit_dims)), values)
-        for dim, unit_coords in unit_dims:
-            if unit_coords is not None:
-                coords[dim] = list(unit_coords)
-    ds = xr.Dataset(data_vars, coords=coords)
+    leading = [("condition", names)] if batch is not None else []
+    leading += [("seed", seeds)] if seeds is not None else []
+    leading += [(batch_dim, np.arange(n_batch))] if n_batch is not None else []
+    ds = _dataset(description, record, records, leading, dt, recording.every,
+                  recording.kept(n_steps))  # fmt: skip
     ds.attrs.update(
         dt=dt,
         duration=n_steps * dt,
@@ -191,6 +146,61 @@ def simulate(
         **provenance(),
     )
     return ds
+
+
+def _condition_params(compiled, params, lesion, batch, names, n_steps):
+    """``(params, used, label)``: the circuit parameters of the run (each condition resolved
+    once, or reused when resolved already; ``params=`` as given), the parameter values it uses
+    (per condition for a batch) and the lesion label."""
+    description, dt = compiled.description, compiled.dt
+    if params is not None:
+        used = {k: np.asarray(v).tolist() for k, v in params.parameters.items()}
+        return params, used, str(Lesion())
+    lesions = batch if batch is not None else [lesion]
+    checks = {"steps": n_steps, "what": "the simulation"}
+    resolved = [  # a condition resolved already is reused, never resolved again
+        each.reused(description, dt, **checks)
+        if isinstance(each, ResolvedLesion)
+        else resolve_lesion(each, description, dt, **checks)
+        for each in lesions
+    ]
+    entries = max(r.entries for r in resolved)
+    stacked = [compiled.params(r, entries=entries) for r in resolved]
+    used = [r.parameter_values() for r in resolved]
+    if batch is None:
+        return stacked[0], used[0], str(resolved[0])
+    return _stack(stacked), dict(zip(names, used, strict=True)), json_attr(names)
+
+
+def _initial_state(compiled, seed, seeds, n_batch, batch):
+    """The initial state of every lane: one per seed (vmapped over the keys), copied over the
+    batched inputs and the conditions."""
+    keys = [jax.random.PRNGKey(s) for s in (seeds or [seed])]
+    init = jax.vmap(lambda k: compiled.initial_state(k))(jnp.stack(keys))
+    if seeds is None:
+        init = jax.tree.map(lambda a: a[0], init)
+    if n_batch is not None:
+        init = _broadcast(init, n_batch, axis=1 if seeds is not None else 0)
+    if batch is not None:
+        init = _broadcast(init, len(batch), axis=0)
+    return init
+
+
+def _dataset(description, record, records, leading, dt, every, kept) -> xr.Dataset:
+    """The records (time first, as the scan stacks them) as a Dataset with the ``leading``
+    batch dims ``[(dim, coords), ...]`` before time and each variable's unit dims after."""
+    coords: dict[str, object] = dict(leading)
+    batch_dims = [dim for dim, _ in leading]
+    coords["time"] = ("time", (np.arange(kept) * every + every) * dt, {"units": "s"})
+    data_vars = {}
+    for name in record:  # move time behind the batch dims (a view)
+        values = np.moveaxis(records[name], 0, len(batch_dims))
+        unit_dims = _unit_dims(description, name)
+        data_vars[name] = ((*batch_dims, "time", *(dim for dim, _ in unit_dims)), values)
+        for dim, unit_coords in unit_dims:
+            if unit_coords is not None:
+                coords[dim] = list(unit_coords)
+    return xr.Dataset(data_vars, coords=coords)
 
 
 @functools.lru_cache(maxsize=256)
