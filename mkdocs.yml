@@ -64,10 +64,10 @@ nav:
       - Populations: reference/populations.md
       - Circuits: reference/circuits.md
       - Lesions: reference/lesion.md
-      - Simulation: reference/simulate.md
+      - Models: reference/models.md
       - Environments: reference/environments.md
-      - Agent: reference/agent.md
+      - Runtime: reference/runtime.md
+      - Experiments and studies: reference/experiments.md
+      - Recordings: reference/recordings.md
       - Analysis: reference/analysis.md
       - Plots: reference/plots.md
-      - Experiments: reference/experiments.md
-      - Declarations: reference/records.md

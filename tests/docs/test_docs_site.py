@@ -16,18 +16,8 @@ matplotlib.use("Agg")
 import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-API_PAGES = (
-    "populations",
-    "circuits",
-    "lesion",
-    "simulate",
-    "environments",
-    "agent",
-    "analysis",
-    "plots",
-    "experiments",
-    "records",
-)
+API_PAGES = ("populations", "circuits", "lesion", "models", "environments", "runtime",
+             "experiments", "recordings", "analysis", "plots")
 
 
 def write_figures(images: Path) -> list[Path]:
@@ -93,4 +83,6 @@ def test_site_builds_strictly(tmp_path):
         assert html.count('class="doc doc-heading"') >= 2, f"reference/{page} rendered nothing"
     circuits = (site / "reference" / "circuits.html").read_text()
     assert 'id="neurorat.circuits.diagram.plot_circuit"' in circuits
-    assert 'id="neurorat.models.gpr.basal_ganglia"' in circuits
+    models = (site / "reference" / "models.html").read_text()
+    assert 'id="neurorat.models.gpr.basal_ganglia"' in models
+    assert 'id="neurorat.models.rat.area.register"' in models
