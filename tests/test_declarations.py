@@ -63,6 +63,7 @@ def test_a_batch_without_full_recording_holds_the_every_run_variables(experiment
     ds = experiment.run_batch([0, 1], ["sham", "amygdala"], full=False)
     assert experiment.schema.problems(ds, lead=("condition", "seed"), recorded="always") == []
     assert set(ds.data_vars) == set(pm.METRIC_INPUTS)
+    assert set(pm.SELECTION_INPUTS) <= set(ds.data_vars)  # the read-outs' populations are kept
 
 
 def test_problems_names_each_disagreement(experiment, recording):
@@ -160,15 +161,23 @@ def test_the_cli_summary_reads_the_papers_figures(monkeypatch):
     from neurorat.experiments import plus_maze_metrics
 
     stages = {s: 0.5 for s in (*STAGES, "overall")}
+    none = {s: float("nan") for s in (*STAGES, "overall")}
     m = {"pretraining_order": [], "recall_order": [], "recall_trials": [], "place_cells": 0,
          "value_places": 0, "clean_selection": stages, "closely_fought": stages,
-         "landmark_occluded_steps": {"total": 0},
+         "indecision": stages, "clean_selection_motor": stages,
+         "closely_fought_loosened": stages, "landmark_occluded": stages,
+         "occluded_indecision": none, "occluded_dorsal_control": none,
+         "read_out": {"selected": 0.1, "closely_fought": 0.5},
+         "landmark_occluded_steps": {"total": 0, "with_indecision": 0, "with_dorsal_control": 0},
          "stall": {"stalled": True, "longest_idle_s": 75.0, "longest_idle_start_s": 400.0,
                    "stall_threshold_s": 60.0}}  # fmt: skip
     text = _summary(m)
     assert "stall: stalled" in text and "75 s from t = 400 s" in text
-    assert "(paper: 96.2%, 94.5%, 98.3%)" in text and "(paper: 37%, 22%)" in text
-    assert '"total": 1841' in text
+    assert "(paper: 94.5%, 98.3%, 96.2%)" in text and "(paper: 37%, 22%)" in text
+    assert "(paper: 5.5%, 1.7%)" in text  # indecision: 164 of 3000, 62 of 3750
+    assert "paper 18%" in text and "paper 4.2%" in text and "paper 27.1%" in text
+    assert "GPi at most 0.1 x rest" in text and "below 0.5 x rest" in text
+    assert "(n/a; paper 4.2%)" in text  # no occluded step: no fraction of them
     paper = json.loads(json.dumps(plus_maze_metrics.PAPER))
     paper["closely_fought"]["recall"] = 0.5
     monkeypatch.setattr(plus_maze_metrics, "PAPER", paper)

@@ -528,6 +528,13 @@ class RatBrain:
         """The place cells' spiking neurons (a spiking brain; ``None`` with rate units): they
         observe the place cells, and their spikes are recorded as ``place_cells_spikes``."""
 
+    @property
+    def resting_gpi(self) -> tuple[np.ndarray, np.ndarray]:
+        """The resting GPi output of the dorsal (4) and ventral (9) basal ganglia at zero
+        salience: what the motor's selection threshold and the selection read-outs
+        (:mod:`neurorat.experiments.plus_maze_selection`) are fractions of."""
+        return np.asarray(self._rest[0]), np.asarray(self._rest[1])
+
     # ----------------------------------------------------------------- parameters and state
     def condition(self, lesion=None, *, steps: int | None = None, what: str = "the run"):
         """``lesion`` (a condition of the lesion grammar, possibly with parameter settings)

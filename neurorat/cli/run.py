@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -148,26 +147,50 @@ def _simulate(experiment, seed, lesion, path):
 
 
 def _summary(m: dict) -> str:
-    """The run's main read-outs beside the figures the paper reports (``PAPER``)."""
+    """The run's main read-outs beside the figures the paper reports (``PAPER_FRACTIONS``):
+    selection by the paper's definitions first, then as the motor module judged it."""
     from neurorat.experiments.plus_maze_metrics import PAPER
+    from neurorat.experiments.plus_maze_metrics import PAPER_FRACTIONS as P
 
-    clean, fought = m["clean_selection"], m["closely_fought"]
-    paper_clean, paper_fought = PAPER["clean_selection"], PAPER["closely_fought"]
-    occluded = PAPER["landmark_occluded_steps"]
+    clean, undecided, fought = m["clean_selection"], m["indecision"], m["closely_fought"]
+    motor, loose = m["clean_selection_motor"], m["closely_fought_loosened"]
+    r = m["read_out"]
+    counts = m["landmark_occluded_steps"]
     lines = [
         f"pre-training order (rewards): {m['pretraining_order']}",
         f"recall order (rewards):       {m['recall_order']}   all recall trials: {m['recall_trials']}",
-        f"clean selection: overall {clean['overall']:.1%}, pre-training {clean[PRETRAINING]:.1%}, "
-        f"recall {clean[RECALL]:.1%}  (paper: {_percent(paper_clean['overall'])}, "
-        f"{_percent(paper_clean[PRETRAINING])}, {_percent(paper_clean[RECALL])})",
-        f"closely fought: pre-training {fought[PRETRAINING]:.1%}, recall {fought[RECALL]:.1%} "
-        f"(paper: {_percent(paper_fought[PRETRAINING])}, {_percent(paper_fought[RECALL])})",
+        f"selection, the paper's definitions (selected: GPi at most {r['selected']:g} x rest; "
+        f"closely fought: the runner-up below {r['closely_fought']:g} x rest):",
+        f"  clean selection: pre-training {clean[PRETRAINING]:.1%}, recall {clean[RECALL]:.1%}, "
+        f"overall {clean['overall']:.1%}  (paper: {_percent(PAPER['clean_selection'][PRETRAINING])}, "
+        f"{_percent(PAPER['clean_selection'][RECALL])}, "
+        f"{_percent(PAPER['clean_selection']['overall'])})",
+        f"  indecision: pre-training {undecided[PRETRAINING]:.1%}, recall "
+        f"{undecided[RECALL]:.1%}  (paper: {_percent(P['indecision'][PRETRAINING])}, "
+        f"{_percent(P['indecision'][RECALL])})",
+        f"  closely fought: pre-training {fought[PRETRAINING]:.1%}, recall {fought[RECALL]:.1%}  "
+        f"(paper: {_percent(PAPER['closely_fought'][PRETRAINING])}, "
+        f"{_percent(PAPER['closely_fought'][RECALL])})",
+        f"  landmark occluded: {counts['total']} steps ({m['landmark_occluded']['overall']:.1%}; "
+        f"paper {_percent(P['landmark_occluded']['overall'])}), of them with indecision "
+        f"{counts['with_indecision']} ({_percent_or_none(m['occluded_indecision']['overall'])}; "
+        f"paper {_percent(P['occluded_indecision']['overall'])}), under dorsal control "
+        f"{counts['with_dorsal_control']} "
+        f"({_percent_or_none(m['occluded_dorsal_control']['overall'])}; paper "
+        f"{_percent(P['occluded_dorsal_control']['overall'])})",
+        f"selection as the motor acted (motor threshold): clean pre-training "
+        f"{motor[PRETRAINING]:.1%}, recall {motor[RECALL]:.1%}; closely fought (loosened, "
+        f"runner-up below 1.0 x rest) pre-training {loose[PRETRAINING]:.1%}, recall "
+        f"{loose[RECALL]:.1%}",
         f"place cells: {m['place_cells']} ({m['value_places']} value-associated)",
         _stall_line(m["stall"]),
-        f"landmark occluded: {json.dumps(m['landmark_occluded_steps'])} "
-        f"(paper: {json.dumps(occluded)})",
     ]
     return "\n".join(lines)
+
+
+def _percent_or_none(fraction: float) -> str:
+    """A fraction in percent, ``n/a`` for NaN (no step to take it of)."""
+    return "n/a" if fraction != fraction else f"{fraction:.1%}"
 
 
 def _stall_line(s: dict) -> str:

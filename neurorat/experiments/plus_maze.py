@@ -508,6 +508,9 @@ class PlusMazeExperiment:
             protocol=json_attr(dataclasses.asdict(self.protocol)),
             brain=json_attr(dataclasses.asdict(self.brain.config)),
             mode_labels=json_attr(list(MODE_LABELS)),
+            gpi_rest=json_attr(
+                dict(zip(("dorsal", "ventral"), self.brain.resting_gpi, strict=True))
+            ),
             **provenance(),
         )
         return ds

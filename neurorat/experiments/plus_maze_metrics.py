@@ -17,7 +17,7 @@ import numpy as np
 import xarray as xr
 
 from neurorat._names import nearest
-from neurorat.constants import ARM_NAMES, PRETRAINING, RECALL, STAGES, TRAINING, MotorMode
+from neurorat.constants import ARM_NAMES, PRETRAINING, RECALL, STAGES, TRAINING
 from neurorat.experiments.plus_maze_records import METRIC_INPUTS
 
 PAPER = {
@@ -27,6 +27,28 @@ PAPER = {
     "closely_fought": {PRETRAINING: 0.37, RECALL: 0.22},
     "landmark_occluded_steps": {"total": 1841, "with_indecision": 78, "with_dorsal_control": 498},
 }
+
+PAPER_STEPS = {PRETRAINING: 3000, TRAINING: 3500, RECALL: 3750, "overall": 10250}
+"""The paper's stage lengths in time steps (sec. 5)."""
+
+PAPER_FRACTIONS = {
+    # The paper's counts (sec. 5) as fractions: of each stage's steps (indecision: 164 of 3000
+    # in pre-training, 62 of 3750 in recall, 390 of 10,250 overall; closely fought: 1111 of 3000,
+    # 818 of 3750; a landmark occluded on 1841 of 10,250 steps) or of the occluded steps (78 of
+    # 1841 with indecision, 498 of 1841 under dorsal control). Training's 164 unclean steps are
+    # the rest of the 390 (390 - 164 - 62, of 3500), a figure the paper implies but does not print.
+    "clean_selection": {PRETRAINING: 1 - 164 / 3000, TRAINING: 1 - 164 / 3500,
+                        RECALL: 1 - 62 / 3750, "overall": 1 - 390 / 10250},
+    "indecision": {PRETRAINING: 164 / 3000, TRAINING: 164 / 3500, RECALL: 62 / 3750,
+                   "overall": 390 / 10250},
+    "closely_fought": {PRETRAINING: 1111 / 3000, RECALL: 818 / 3750},
+    "landmark_occluded": {"overall": 1841 / 10250},
+    "occluded_indecision": {"overall": 78 / 1841},
+    "occluded_dorsal_control": {"overall": 498 / 1841},
+}  # fmt: skip
+"""The paper's figures as fractions, by the names of
+:func:`~neurorat.experiments.plus_maze_selection.selection_fractions` (a stage it gives no figure
+for is missing)."""
 
 COORDINATES = ("stage", "time")
 """The coordinates the metrics read besides :data:`METRIC_INPUTS` (a mapping holds them as
@@ -204,17 +226,37 @@ def check_inputs(ds) -> None:
             )
 
 
-def plus_maze_metrics(ds) -> dict:
+def plus_maze_metrics(ds, read_out=None, rest=None) -> dict:
     """The replication's metrics (the keys promised by ``metrics.json``) of one run: a Dataset,
     or a mapping ``name -> array`` of :data:`METRIC_INPUTS` and :data:`COORDINATES` (the same
-    numbers); the inputs are checked first (:func:`check_inputs`)."""
+    numbers); the inputs are checked first (:func:`check_inputs`).
+
+    The selection statistics come first, by the paper's definitions (``read_out``: the
+    :class:`~neurorat.experiments.plus_maze_selection.ReadOutParams`, or a mapping of them;
+    default the paper's), relative to the loops' resting GPi output (``rest``: a pair, default
+    the recording's ``gpi_rest`` attr; a mapping needs it given): ``clean_selection``,
+    ``indecision``, ``closely_fought`` and the landmark-occluded steps, as counts
+    (``landmark_occluded_steps``) and fractions per stage (``landmark_occluded``: of the steps,
+    ``occluded_indecision`` and ``occluded_dorsal_control``: of the occluded steps; NaN where a
+    stage has none). Then the same as the motor module judged it, labelled:
+    ``clean_selection_motor`` (clean at the motor's threshold, ``motor.disinhibition`` x rest)
+    and ``closely_fought_loosened`` (the ventral runner-up below 1.0 x rest, the definition the
+    tables used before)."""
+    from neurorat.experiments.plus_maze_selection import (
+        read_out_params,
+        resting_levels,
+        selection_steps,
+    )
+    from neurorat.experiments.plus_maze_selection import stage_fractions as fractions
+
     check_inputs(ds)
+    params = read_out_params(read_out)
+    rest = resting_levels(ds, rest)
     run = {name: _values(ds, name) for name in (*METRIC_INPUTS, *COORDINATES)}
     stage_of = run["stage"]
     in_stage = {s: stage_of == s for s in STAGES}
-    mode = run["mode"].astype(int)
-    clean = run["clean_selection"].astype(bool)
     occluded = run["landmark_occluded"].astype(bool)
+    steps = selection_steps(run, rest, params)
     touches = _touches(run)
     pre = _trials(run, PRETRAINING, stage_of, touches)
     rec = _trials(run, RECALL, stage_of, touches)
@@ -223,13 +265,24 @@ def plus_maze_metrics(ds) -> dict:
     complete = [o for o in rec_orders if len(o) == len(ARM_NAMES)]
     recruited = run["place_recruited_at"].astype(int) >= 0  # the cells of place_map
     return {
-        "clean_selection": _stage_fractions(clean, in_stage),
-        "closely_fought": _stage_fractions(run["closely_fought"], in_stage),
+        "read_out": {
+            "selected": params.selected,
+            "closely_fought": params.closely_fought,
+            "gpi_rest": {"dorsal": rest[0].tolist(), "ventral": rest[1].tolist()},
+        },
+        "clean_selection": _stage_fractions(steps["clean"], in_stage),
+        "indecision": _stage_fractions(steps["indecision"], in_stage),
+        "closely_fought": _stage_fractions(steps["closely_fought"], in_stage),
         "landmark_occluded_steps": {
             "total": int(occluded.sum()),
-            "with_indecision": int((occluded & ~clean).sum()),
-            "with_dorsal_control": int((occluded & (mode == MotorMode.FIXED_ACTION)).sum()),
+            "with_indecision": int((occluded & steps["indecision"]).sum()),
+            "with_dorsal_control": int((occluded & steps["dorsal_control"]).sum()),
         },
+        "landmark_occluded": fractions(occluded, stage_of),
+        "occluded_indecision": fractions(steps["indecision"], stage_of, among=occluded),
+        "occluded_dorsal_control": fractions(steps["dorsal_control"], stage_of, among=occluded),
+        "clean_selection_motor": _stage_fractions(run["clean_selection"], in_stage),
+        "closely_fought_loosened": _stage_fractions(run["closely_fought"], in_stage),
         "pretraining_order": _rewards(mapping, pre[0]) if pre else [],
         "recall_order": rec_orders[0] if rec_orders else [],
         "recall_trials": rec_orders,

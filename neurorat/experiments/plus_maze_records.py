@@ -23,6 +23,8 @@ Only the constants and :mod:`neurorat.records` are imported (no JAX).
 
 from __future__ import annotations
 
+import dataclasses
+
 from neurorat.constants import ARM_NAMES, MODE_LABELS, STAGES, MotorMode
 from neurorat.records import STRING, Attr, Dim, Schema, Variable
 
@@ -55,9 +57,11 @@ _VARIABLES = (
     _v("wheels", T + ("wheel",), "rad/s", "wheel speed commands", "brain.wheels", always=True),
     _v("mode", T, "", f"motor mode ({_MODES}; labels in attr mode_labels)", "brain.mode",
        "int32", True),
-    _v("clean_selection", T, "", "exactly one action selected", "brain.clean_selection",
-       "bool", True),
-    _v("closely_fought", T, "", "the runner-up ventral channel was also nearly dis-inhibited",
+    _v("clean_selection", T, "", "exactly one action selected at the motor's threshold "
+       "(motor.disinhibition x rest; the paper's read-outs: plus_maze_selection)",
+       "brain.clean_selection", "bool", True),
+    _v("closely_fought", T, "", "the runner-up ventral channel below motor.closely_fought x "
+       "rest (a loosened definition; the paper's: plus_maze_selection)",
        "brain.closely_fought", "bool", True),
     _v("landmark_occluded", T, "", "a landmark is hidden behind a wall",
        "brain.landmark_occluded", "bool", True),
@@ -165,14 +169,29 @@ RECORDING = Schema(
             "mode_labels",
             f"JSON list of the motor modes' labels, indexed by `mode` ({', '.join(MODE_LABELS)})",
         ),
+        Attr(
+            "gpi_rest",
+            'JSON: the resting GPi output of each loop, `{"dorsal": [4], "ventral": [9]}` (the '
+            "selection read-outs are fractions of it)",
+        ),
         Attr("neurorat_version", "the neurorat version that wrote it"),
         Attr("command_line", "the command that wrote it (`-` from Python)"),
     ),
 )
 
-METRIC_INPUTS = tuple(v.name for v in RECORDING.variables if v.recorded == "always")
+SELECTION_INPUTS = ("dorsal.gpi", "ventral.gpi", "dorsal_salience", "ventral_salience")
+"""The circuit populations the paper's selection read-outs are computed from
+(:mod:`neurorat.experiments.plus_maze_selection`): the GPi output and the salience input of both
+basal ganglia loops. Every run keeps them (``recorded="always"``, :func:`plus_maze_schema`), also
+a study's batch without a full recording, so the read-outs' definitions can change without a new
+run (16 + 36 + 16 + 36 = 104 bytes per control step and lane, ``benchmarks/read_out_memory.py``)."""
+
+METRIC_INPUTS = (
+    *(v.name for v in RECORDING.variables if v.recorded == "always"),
+    *SELECTION_INPUTS,
+)
 """The variables the metrics read (:func:`~neurorat.experiments.plus_maze_metrics.plus_maze_metrics`):
-every run records them."""
+every run records them (the declared ones marked ``always`` and :data:`SELECTION_INPUTS`)."""
 
 
 PLACE_CELL_SPIKES = _v(
@@ -191,6 +210,10 @@ def plus_maze_schema(circuit, steps: int | None = None, landmarks=None) -> Schem
     ``circuit`` (and its unit dims' sizes and labels), ``steps`` control steps and the names of
     the maze's ``landmarks``."""
     schema = RECORDING.with_circuit(circuit).extended(variables=spike_count_variables(circuit))
+    schema = dataclasses.replace(schema, variables=tuple(
+        dataclasses.replace(v, recorded="always") if v.name in SELECTION_INPUTS else v
+        for v in schema.variables
+    ))  # fmt: skip
     if any(spec.spiking for spec in circuit.populations.values()):  # a spiking brain
         schema = schema.extended(variables=[PLACE_CELL_SPIKES])
     dims = []
@@ -242,6 +265,28 @@ def _metric(name, units, meaning, dtype="int64", dims=()):
     return Variable(name, dims, units, meaning, dtype)
 
 
+STAGE_FRACTIONS = {
+    # the paper's definitions (neurorat.experiments.plus_maze_selection), first
+    "clean_selection": "fraction of control steps with a clean selection: exactly one action "
+    "selected (the paper's definitions)",
+    "indecision": "fraction of control steps with indecision: none or more than one action "
+    "selected (the paper's definitions)",
+    "closely_fought": "fraction of control steps with a closely fought decision: the runner-up's "
+    "GPi below 0.5 x its rest (the paper's definitions)",
+    "landmark_occluded": "fraction of control steps with a landmark occluded",
+    "occluded_indecision": "fraction of the landmark-occluded steps with indecision (the paper's "
+    "definitions; NaN: none occluded)",
+    "occluded_dorsal_control": "fraction of the landmark-occluded steps with a fixed action "
+    "pattern cleanly selected (the paper's definitions; NaN: none occluded)",
+    # the definitions the motor module acts by, labelled
+    "clean_selection_motor": "fraction of control steps with a clean selection at the motor's "
+    "threshold (motor.disinhibition x rest: motor threshold)",
+    "closely_fought_loosened": "fraction of control steps whose ventral runner-up is below 1.0 x "
+    "rest (motor.closely_fought: loosened)",
+}
+"""The per-stage fractions of a run (``<name>_<stage>`` for each stage and ``overall``): the
+paper's selection statistics first, then the motor's, labelled."""
+
 METRICS = Schema(
     "plus_maze_metrics",
     dims=(
@@ -250,33 +295,21 @@ METRICS = Schema(
     ),
     variables=(
         *(
-            _metric(
-                f"clean_selection_{s}",
-                "1",
-                f"fraction of control steps with a clean selection ({s})",
-                "float64",
-            )
-            for s in _ALL
-        ),
-        *(
-            _metric(
-                f"closely_fought_{s}",
-                "1",
-                f"fraction of control steps with a closely fought selection ({s})",
-                "float64",
-            )
+            _metric(f"{group}_{s}", "1", f"{meaning} ({s})", "float64")
+            for group, meaning in STAGE_FRACTIONS.items()
             for s in _ALL
         ),
         _metric("landmark_occluded_total", "steps", "control steps with the landmark occluded"),
         _metric(
             "landmark_occluded_with_indecision",
             "steps",
-            "landmark-occluded steps without a clean selection",
+            "landmark-occluded steps with indecision (the paper's definitions)",
         ),
         _metric(
             "landmark_occluded_with_dorsal_control",
             "steps",
-            "landmark-occluded steps under dorsal (fixed action) control",
+            "landmark-occluded steps with a fixed action pattern cleanly selected (the paper's "
+            "definitions)",
         ),
         _metric(
             "pretraining_descending", "1", "1 if the first pre-training trial visited 7, 5, 3, 1"

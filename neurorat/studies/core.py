@@ -673,7 +673,7 @@ def study(
         maze; ignored by ``selection`` (recorded as ``"none"``).
     out : a folder to make the study resumable (see below); ``None`` keeps it in memory.
     batch_size : runs per vmapped batch (memory grows linearly with it; 16 kinematic plus-maze
-        runs take about 30 MB without ``record``).
+        runs take about 60 MB without ``record``).
     progress : show a progress bar over runs.
     record : also return every run's recording, variables ``rec_<name>`` over (``condition``,
         ``seed``, ``time``, ...). A full plus-maze recording is about 11 MB per run (10,250

@@ -25,7 +25,7 @@ import xarray as xr
 
 from neurorat._names import unknown_name_message
 from neurorat.constants import STAGES, check_physics
-from neurorat.experiments.plus_maze_records import METRICS, RUN_ARRAYS
+from neurorat.experiments.plus_maze_records import METRICS, RUN_ARRAYS, STAGE_FRACTIONS
 from neurorat.experiments.plus_maze_records import metric_docs as docs_of
 from neurorat.lesion import Lesion
 from neurorat.records import Schema, Variable
@@ -161,6 +161,7 @@ class StudyProtocol:
 # ---------------------------------------------------------------------------------- plus maze
 PLUS_MAZE_KEY_METRICS = (
     "clean_selection_overall",
+    "indecision_recall",
     "closely_fought_recall",
     "recall_descending",
     "recall_descending_fraction",
@@ -180,7 +181,7 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
     from neurorat.experiments.plus_maze_metrics import is_descending
 
     out = {}
-    for group in ("clean_selection", "closely_fought"):
+    for group in STAGE_FRACTIONS:
         for stage in (*STAGES, "overall"):
             out[f"{group}_{stage}"] = float(m[group][stage])
     for key, value in m["landmark_occluded_steps"].items():
@@ -254,7 +255,10 @@ class PlusMazeStudy(StudyProtocol):
     key_metrics = PLUS_MAZE_KEY_METRICS
     coords = {d.name: list(d.coords) for d in RUN_ARRAYS.dims}
     recording_bytes_per_step = 1100  # a full recording: ~11 MB per 10,250-step run
-    trace_bytes_per_step = 200  # 16 lanes of 10,250 steps: ~30 MB without record
+    # without record a lane keeps every run's variables, the selection read-outs' GPi and
+    # saliences among them: 16 lanes of 10,250 steps add ~58 MB at their peak (~23 MB before
+    # those were kept; benchmarks/read_out_memory.py, docs/benchmarks.md)
+    trace_bytes_per_step = 360
     extra_values = sum(
         math.prod(RUN_ARRAYS.dim(d).size for d in v.dims) for v in RUN_ARRAYS.variables
     )  # recall_order, pretraining_order, arm_reward: 12
@@ -366,11 +370,12 @@ class PlusMazeStudy(StudyProtocol):
         pairs = [(self.condition(Lesion.parse(lesion)), seed) for lesion, seed in pairs]
         records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
         over_time = exp.time_coordinates()  # one run's time, step and stage: every lane's
+        rest = exp.brain.resting_gpi  # the selection read-outs are fractions of it
         results = []
         for i, (lesion, seed) in enumerate(pairs):
             one = {k: v[i] for k, v in records.items()}
             run = {**one, **over_time}
-            metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(run))
+            metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(run, rest=rest))
             if self.pools:
                 metrics |= mean_firing_rates(run, self.pools, dt=exp.env.control_dt)
             recording = None

@@ -62,6 +62,41 @@ def replication_conditions(pretraining: int = 3000, training: int = 3500) -> dic
 REPLICATION_CONDITIONS = replication_conditions()
 """The replication's groups for the paper's protocol (3000, 3500 and 3750 control steps)."""
 
+SELECTION_GROUPS = {
+    # the paper's definitions (neurorat.experiments.plus_maze_selection), first
+    "clean_selection": "steps with a clean selection: exactly one action selected",
+    "indecision": "steps with indecision: none or more than one action selected",
+    "closely_fought": "steps with a closely fought decision: the runner-up below 0.5 x rest",
+    "landmark_occluded": "steps with a landmark occluded",
+    "occluded_indecision": "landmark-occluded steps with indecision",
+    "occluded_dorsal_control": "landmark-occluded steps under dorsal control",
+    # the motor module's, labelled
+    "clean_selection_motor": "steps with a clean selection at the motor's threshold (motor "
+    "threshold, 0.9 x rest)",
+    "closely_fought_loosened": "steps whose ventral runner-up is below 1.0 x rest (loosened)",
+}
+"""The per-stage measures of selection (each ``<group>_<stage>``, the stages and ``overall``),
+in table order: the paper's definitions, then the motor's (labelled)."""
+
+PAPER_FIGURES = {
+    "clean_selection_pretraining": "94.5% (164 of 3000 steps unclean)",
+    "clean_selection_training": "95.3% (164 of 3500, implied)",
+    "clean_selection_recall": "98.3% (62 of 3750 unclean)",
+    "clean_selection_overall": "96.2% (390 of 10,250 unclean)",
+    "indecision_pretraining": "5.5% (164 of 3000)",
+    "indecision_training": "4.7% (164 of 3500, implied)",
+    "indecision_recall": "1.7% (62 of 3750)",
+    "indecision_overall": "3.8% (390 of 10,250)",
+    "closely_fought_pretraining": "37.0% (1111 of 3000)",
+    "closely_fought_recall": "21.8% (818 of 3750)",
+    "landmark_occluded_overall": "18.0% (1841 of 10,250)",
+    "occluded_indecision_overall": "4.2% (78 of 1841)",
+    "occluded_dorsal_control_overall": "27.1% (498 of 1841)",
+}
+"""The paper's figure for a measure (Koene et al., sec. 5; the values are
+:data:`~neurorat.experiments.plus_maze_metrics.PAPER_FRACTIONS`), as the table prints it; the
+training stage's are implied by its totals (390 - 164 - 62 unclean steps)."""
+
 MEASURES = {
     # name: (kind, meaning, units, chance)
     "recall_first_trial_complete": (PROPORTION, "first recall trial complete (4 visits)", "1",
@@ -76,8 +111,7 @@ MEASURES = {
                                   0.25),
     **{
         f"{group}_{stage}": (MEAN, f"{meaning} ({stage})", "1", None)
-        for group, meaning in (("clean_selection", "steps with a clean selection"),
-                               ("closely_fought", "steps with a closely fought selection"))
+        for group, meaning in SELECTION_GROUPS.items()
         for stage in (*STAGES, "overall")
     },
     "place_cells": (MEAN, "place cells recruited", "cells", None),
@@ -136,7 +170,9 @@ def replication_table(
         ``difference_high``, ``effect_size`` (Hedges' g), ``p_value`` (two-sided permutation
         test of the difference in means); ``p_chance`` (two-sided binomial test against the
         measure's ``chance`` level, NaN without one). Coordinates on ``measure``: ``kind``,
-        ``meaning``, ``units``, ``chance``; on ``condition``: ``lesion`` when ``ds`` has it.
+        ``meaning``, ``units``, ``chance``, ``paper`` (the paper's figure as text,
+        :data:`PAPER_FIGURES`; empty where it gives none); on ``condition``: ``lesion`` when
+        ``ds`` has it.
 
     Raises
     ------
@@ -178,6 +214,7 @@ def replication_table(
         "meaning": ("measure", [m[1] for m in MEASURES.values()]),
         "units": ("measure", [m[2] for m in MEASURES.values()]),
         "chance": ("measure", [np.nan if m[3] is None else m[3] for m in MEASURES.values()]),
+        "paper": ("measure", [PAPER_FIGURES.get(m, "") for m in MEASURES]),
     }
     if "lesion" in ds.coords:
         coords["lesion"] = ("condition", [str(x) for x in ds["lesion"].values])
@@ -295,27 +332,31 @@ def _cell(value, low, high, percent, signed=False) -> str:
 
 
 def format_replication(table: xr.Dataset) -> str:
-    """The table of :func:`replication_table` as Markdown: one row per measure, one column per
-    condition, each cell ``value [low, high]`` (fractions in percent) and the number of rats
-    ``n`` in the header (and in a cell whose ``n`` differs); then, when there are lesion
-    conditions, their differences from the control (``pp``: percentage points) with the
-    permutation test's p-value."""
+    """The table of :func:`replication_table` as Markdown: one row per measure, the paper's
+    figure (where it gives one) and one column per condition, each cell ``value [low, high]``
+    (fractions in percent) and the number of rats ``n`` in the header (and in a cell whose ``n``
+    differs); then, when there are lesion conditions, their differences from the control
+    (``pp``: percentage points) with the permutation test's p-value."""
     conditions = [str(c) for c in table["condition"].values]
     control = table.attrs["control"]
     conf = f"{table.attrs.get('confidence', 0.95):.0%}"
     n_rats = {c: int(table["n"].sel(condition=c).max()) for c in conditions}
     where = ", ".join(x for x in (f"{table.attrs.get('physics')} physics",
                                   f"seeds {table.attrs.get('seeds')}") if x)  # fmt: skip
+    paper = [str(p) for p in table["paper"].values] if "paper" in table.coords else None
     lines = [
         f"Replication measures ({where}): value [{conf} CI]; proportions of rats with Wilson "
-        "intervals, means over rats with BCa bootstrap intervals.",
+        "intervals, means over rats with BCa bootstrap intervals. Selection first by the "
+        "paper's definitions (docs/replication.md, selection definitions), then as the motor "
+        "module judged it (labelled motor threshold, loosened).",
         "",
-        "| measure | " + " | ".join(f"{c} (n={n_rats[c]})" for c in conditions) + " |",
-        "|---|" + "---|" * len(conditions),
-    ]
-    for measure in table["measure"].values:
+        "| measure | " + ("paper | " if paper else "")
+        + " | ".join(f"{c} (n={n_rats[c]})" for c in conditions) + " |",
+        "|---|" + "---|" * (len(conditions) + bool(paper)),
+    ]  # fmt: skip
+    for j, measure in enumerate(table["measure"].values):
         percent = _percent(table, measure)
-        cells = []
+        cells = [paper[j] or "—"] if paper else []
         for c in conditions:
             r = table.sel(condition=c, measure=measure)
             cell = _cell(float(r.value), float(r.ci_low), float(r.ci_high), percent)
@@ -369,6 +410,8 @@ def replication_dict(table: xr.Dataset) -> dict:
         measures[str(m)] = {"kind": str(r.kind.item()), "meaning": str(r.meaning.item()),
                             "units": str(r.units.item()),
                             "chance": _json_number(r.chance.item())}  # fmt: skip
+        if "paper" in r.coords and str(r.paper.item()):
+            measures[str(m)]["paper"] = str(r.paper.item())
     conditions = {}
     for c in table["condition"].values:
         entry = {"lesion": str(table["lesion"].sel(condition=c).item())} if (

@@ -4,6 +4,7 @@ written as loops; and a study's batch keeps the metrics of each run's own Datase
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -26,6 +27,8 @@ from neurorat.experiments.plus_maze_records import METRIC_INPUTS
 from neurorat.studies.firing_rates import mean_firing_rates
 
 DT = 0.05
+REST_D = np.full(4, 0.17, np.float32)
+REST_V = np.linspace(0.15, 0.17, 9).astype(np.float32)
 
 
 def synthetic_run(seed: int, steps: int = 600) -> xr.Dataset:
@@ -68,9 +71,18 @@ def synthetic_run(seed: int, steps: int = 600) -> xr.Dataset:
         "place_has_stimulus": ("cell", rng.random(20) < 0.5),
         "place_stimulus": (("cell", "code"), rng.random((20, 3))),
         "dorsal.gpi_spike_count": ("time", rng.integers(0, 9, steps).astype(np.int32)),
-    }
+        # the selection read-outs' inputs: GPi outputs from 0 to 1.5 x rest, some saliences 0
+        "dorsal.gpi": (("time", "dorsal_channel"),
+                       (REST_D * rng.uniform(0, 1.5, (steps, 4))).astype(np.float32)),
+        "ventral.gpi": (("time", "ventral_channel"),
+                        (REST_V * rng.uniform(0, 1.5, (steps, 9))).astype(np.float32)),
+        "dorsal_salience": (("time", "dorsal_channel"),
+                            np.where(rng.random((steps, 4)) < 0.8, 0, rng.random((steps, 4)))),
+        "ventral_salience": (("time", "ventral_channel"), rng.random((steps, 9))),
+    }  # fmt: skip
     coords = {"time": (np.arange(steps) + 1) * DT, "stage": ("time", stage)}
-    return xr.Dataset(data, coords=coords, attrs={"dt": DT})
+    rest = json.dumps({"dorsal": REST_D.tolist(), "ventral": REST_V.tolist()})
+    return xr.Dataset(data, coords=coords, attrs={"dt": DT, "gpi_rest": rest})
 
 
 def arrays(ds: xr.Dataset) -> dict:
@@ -136,7 +148,7 @@ def test_the_read_outs_equal_their_definitions(seed):
 def test_the_metrics_of_a_mapping_equal_those_of_its_dataset(seed):
     ds = synthetic_run(seed)
     run = arrays(ds)
-    assert same(plus_maze_metrics(run), plus_maze_metrics(ds))
+    assert same(plus_maze_metrics(run, rest=(REST_D, REST_V)), plus_maze_metrics(ds))
     assert same(stall(run), stall(ds)) and same(visits(run), visits(ds))
     assert same(stage_fraction(run["mode"] > 1, run), stage_fraction(ds["mode"] > 1, ds))
     assert place_map(run).identical(place_map(ds))
@@ -155,6 +167,8 @@ def test_a_dataset_without_a_time_coordinate_counts_in_steps():
 def test_a_mapping_without_an_input_is_refused_with_the_nearest_name():
     run = arrays(synthetic_run(0))
     assert set(METRIC_INPUTS) | set(COORDINATES) <= set(run)
+    with pytest.raises(KeyError, match="give rest="):  # a mapping has no gpi_rest attr
+        plus_maze_metrics(run)
     run["stages"] = run.pop("stage")
     with pytest.raises(KeyError, match="'stage'.*did you mean 'stages'"):
         check_inputs(run)

@@ -144,8 +144,9 @@ def test_newcombe_interval_matches_the_published_example():
 
 def test_markdown_and_json_forms(table):
     text = format_replication(table)
-    assert "| measure | sham (n=12) | amygdala (n=12) |" in text
-    assert "| recall_first_trial_complete | 75.0% [" in text
+    assert "| measure | paper | sham (n=12) | amygdala (n=12) |" in text
+    assert "| recall_first_trial_complete | — | 75.0% [" in text  # the paper gives no figure
+    assert "| occluded_indecision_overall | 4.2% (78 of 1841) | " in text
     assert "Difference from sham" in text and "| measure | amygdala |" in text
     assert "-50.0pp [" in text  # 25% - 75%
     record = replication_dict(table)
@@ -156,6 +157,8 @@ def test_markdown_and_json_forms(table):
     assert amy["measures"]["stalled"]["difference"]["value"] == pytest.approx(5 / 12)
     assert "difference" not in record["conditions"]["sham"]["measures"]["stalled"]
     assert record["measures"]["pretraining_first_visit_7"]["chance"] == 0.25
+    assert record["measures"]["clean_selection_recall"]["paper"].startswith("98.3%")
+    assert "paper" not in record["measures"]["stalled"]
     sham_only = replication_table(study(**PATTERN).sel(condition=["sham"]), n_resamples=RESAMPLES)
     assert "Difference from" not in format_replication(sham_only)
 
@@ -200,3 +203,23 @@ def test_the_replication_api_loads_lazily_from_neurorat_studies():
     assert studies.replication_table is replication.replication_table
     with pytest.raises(AttributeError, match="no attribute 'replicate_table'"):
         studies.replicate_table  # noqa: B018
+
+
+def test_the_papers_figures_are_its_fractions_and_come_first():
+    from neurorat.experiments.plus_maze_metrics import PAPER, PAPER_FRACTIONS
+    from neurorat.studies.replication import PAPER_FIGURES, SELECTION_GROUPS
+
+    for measure, text in PAPER_FIGURES.items():
+        assert measure in MEASURES, measure
+        group, stage = measure.rsplit("_", 1)
+        printed = float(text.split("%")[0]) / 100
+        assert printed == pytest.approx(PAPER_FRACTIONS[group][stage], abs=5e-4), measure
+    # the figures the paper prints (sec. 5) are the counts it gives, to its rounding
+    for group in ("clean_selection", "closely_fought"):
+        for stage, value in PAPER[group].items():
+            assert PAPER_FRACTIONS[group][stage] == pytest.approx(value, abs=0.005)
+    # the paper's definitions come before the motor's (labelled) in the table
+    order = list(MEASURES)
+    groups = list(SELECTION_GROUPS)
+    assert groups.index("clean_selection_motor") > groups.index("occluded_dorsal_control")
+    assert order.index("clean_selection_overall") < order.index("clean_selection_motor_pretraining")
