@@ -1,6 +1,10 @@
 """Amygdala: values associated with stimuli and with hippocampal places (Koene et al., 2.1).
 
-- Stimulus values: lit lights carry a pre-conditioned value (the paper's setup, sec. 4).
+- Stimulus values: lit lights carry a pre-conditioned value (the paper's setup, sec. 4):
+  ``lit_value`` / ``centre_value``, and the share ``preconditioned_light`` of the light-seeking
+  salience (by default 0: light seeking is an innate salience of the sensory pathway; 1: the
+  paper's "strong value for lit objects", held in the amygdala, so an amygdala lesion removes
+  it).
 - Place values: whenever reward arrives, the active place cells become associated with it,
   with a strength set by the size of the reward (``value = reward / reward_max``, kept at the
   largest value seen: repeated rewards of the same size do not inflate it). The association is
@@ -41,6 +45,14 @@ class AmygdalaParams:
         7.0, positive=True, doc="reward that gives full place-value association",
         source="the paper's largest reward, 7 (Koene et al. sec. 4)",
     )  # fmt: skip
+    preconditioned_light: float = field(
+        0.0, low=0.0, high=1.0,
+        doc="share of the light-seeking salience of lit objects (sensory.panel_innate, "
+        "sensory.centre_innate) held in the amygdala as their pre-conditioned value, so that an "
+        "amygdala lesion removes it (1: the paper's form; 0: all innate in the sensory pathway)",
+        source="Koene et al. sec. 4: 'the Amygdala module was pre-coded with a strong value for "
+        "lit objects'; the default is ours (docs/replication.md, mechanisms)",
+    )  # fmt: skip
 
 
 PLACE_VALUE = "place_cells->amygdala"
@@ -58,6 +70,15 @@ def reward_strength(params: AmygdalaParams, reward, gain):
     """The rule's third factor: the reward sensed this step times the amygdala's output ``gain``
     (a silenced amygdala learns nothing), in units of ``reward_max``."""
     return (reward * gain) / params.reward_max
+
+
+def preconditioned_light(params: AmygdalaParams, innate):
+    """The light-seeking salience of the stimuli (5,) split in two: what stays an innate
+    salience of the sensory pathway, and what the amygdala holds as the lit objects'
+    pre-conditioned value (``preconditioned_light`` of it; an amygdala lesion silences this
+    part). With the default share 0 the first is ``innate`` exactly and the second zero."""
+    held = params.preconditioned_light * innate
+    return innate - held, held
 
 
 def stimulus_values(params: AmygdalaParams, place_value, stim, recognition, gain, perceived=1.0):

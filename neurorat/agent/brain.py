@@ -135,6 +135,10 @@ _OVERRIDE = (
     "dorsal basal ganglia begin to select (c ~ 0.22)"
 )
 
+OVERRIDE_COPIES = ("sum", "max")
+"""What the dorsal override copies (``brain.override_copy``): the sum of the dorsal saliences,
+or the largest of them (a max-pooled projection)."""
+
 
 @parameter_set(pytree=False)
 class BrainConfig:
@@ -142,8 +146,11 @@ class BrainConfig:
 
     control_dt: seconds per control step (the environment's); substeps: circuit steps per
     control step (the basal ganglia integrate at control_dt / substeps); capacity: place-cell
-    slots; override_gain / override_threshold: slope and threshold of the high-gain copy of the
-    dorsal input into the ventral basal ganglia's override channel;
+    slots; place_code: the form of the place cells' input (:mod:`~neurorat.agent.parahippocampus`);
+    override_gain / override_threshold: slope and threshold of the high-gain copy of the
+    dorsal input into the ventral basal ganglia's override channel; override_copy: what it
+    copies (the summed dorsal saliences, or the largest); override_inhibition: its inhibition of
+    the orienting channels;
     variant / dopamine: the basal ganglia model (both are GPR 2001 in the paper); ``dopamine``
     is the default level of both basal ganglia and the level their resting output (the
     selection threshold) is computed at -- the circuit parameters ``dorsal.dopamine`` /
@@ -176,6 +183,14 @@ class BrainConfig:
     override_threshold: float = field(
         0.1, low=0.0, static=True, doc="threshold of that copy", source=_OVERRIDE
     )
+    override_copy: str = field(
+        "sum", choices=OVERRIDE_COPIES, static=True,
+        doc="what the dorsal override copies: 'sum', the summed dorsal saliences (not the "
+        "paper's), or 'max', the most salient dorsal signal (the paper's)",
+        source="Koene et al. sec. 2.1: 'a high gain copy of the most salient signal to the "
+        "dorsal pathway is used as an additional input to the ventral path'; the default is "
+        "ours (docs/replication.md, mechanisms)",
+    )  # fmt: skip
     override_inhibition: float = field(
         1.0, low=0.0, static=True,
         doc="weight of the dorsal copy's inhibition of the 8 orienting channels (0: the copy "
@@ -183,6 +198,15 @@ class BrainConfig:
         source="our completion of the paper's dorsal override (Koene et al. 2.1; "
         "docs/replication.md): without it a salient orienting channel stays dis-inhibited "
         "beside the override channel and the rat stops at walls",
+    )  # fmt: skip
+    place_code: str = field(
+        "landmarks", choices=tuple(php.PLACE_CODES), static=True,
+        doc="the place cells' input: 'landmarks', the angle between the two landmarks and their "
+        "apparent sizes (not the paper's), or 'objects', the visual angles between the "
+        "landmarks and each visual object in the maze (the paper's)",
+        source="Koene et al. sec. 2.1: 'a vector specifying the visual angles between the "
+        "external landmarks and each visual object in the maze'; the default is ours "
+        "(docs/replication.md, mechanisms)",
     )  # fmt: skip
     variant: str = field(
         "gpr2001", choices=VARIANTS, static=True, doc="the basal ganglia model of both loops",
@@ -324,7 +348,8 @@ def brain_circuit(config: BrainConfig | None = None):
     c.add_input("visual_salience", sensory.N_SECTORS, dim="sector", coords=sensory.SECTORS)
     # the parahippocampal codes (computed from vision, Koene et al. 2.1): the landmark
     # configuration seen from here, and the landmark code of the stimulus the rat stands at
-    c.add_input("place_configuration", 4, dim="configuration", area="parahippocampus")
+    code = php.PLACE_CODES[config.place_code]  # the place code's size (its form is static)
+    c.add_input("place_configuration", code, dim="configuration", area="parahippocampus")
     c.add_input("stimulus_ahead", 4, dim="code", area="parahippocampus")
     c.add_input("value", sensory.N_SECTORS, dim="sector")
     c.add_input("reward_size", 1, dim="value_unit")
@@ -358,7 +383,7 @@ def brain_circuit(config: BrainConfig | None = None):
     c.connect(
         "place_configuration",
         "place_cells",
-        pattern=np.zeros((config.capacity, 4)),
+        pattern=np.zeros((config.capacity, code)),
         name=PLACE_MAP,
         rule=hip.recruitment_rule(hip.HippocampalParams(capacity=config.capacity)),
         transfer="gaussian_match",
@@ -396,8 +421,9 @@ def brain_circuit(config: BrainConfig | None = None):
     to_sectors = np.vstack([np.eye(sensory.N_SECTORS), np.zeros((1, sensory.N_SECTORS))])
     c.connect("vision", "ventral_salience", pattern=to_sectors)
     c.connect("amygdala", "ventral_salience", pattern=to_sectors)
-    # The high-gain copy of the dorsal input on the ventral override channel: a unit summing the
-    # dorsal saliences through a steep ramp (slope `override_gain`) from `override_threshold`,
+    # The high-gain copy of the dorsal input on the ventral override channel: a unit reading the
+    # dorsal saliences (their sum, or with override_copy="max" the largest, the paper's "most
+    # salient signal") through a steep ramp (slope `override_gain`) from `override_threshold`,
     # saturating at c = 0.2, about where the dorsal basal ganglia (4 channels) begin to select
     # (c ~ 0.22), so collision and feeding override navigation as the dorsal side takes over.
     c.add_population(
@@ -406,7 +432,8 @@ def brain_circuit(config: BrainConfig | None = None):
         area="ventral_basal_ganglia",
         dim="copy_unit",
     )
-    c.connect("dorsal_salience", "dorsal_copy", 1.0, "all_to_all")
+    copy = "all_to_all" if config.override_copy == "sum" else "max"
+    c.connect("dorsal_salience", "dorsal_copy", 1.0, copy)
     override = np.zeros((len(ORIENTING), 1))
     override[-1] = 1.0
     # ... and the same copy inhibits the orienting channels, so that a collision or feeding
@@ -664,7 +691,7 @@ class RatBrain:
         pi = sensory.align_to_landmarks(pi, vision)
 
         # parahippocampus and hippocampus
-        place_code, place_valid = php.place_code(params.parahippocampus, vision)
+        place_code, place_valid = php.place_code(params.parahippocampus, vision, cfg.place_code)
         codes, code_valid = php.stimulus_code(vision, stim.direction, stim.visible)
         # distal recognition reads the place-stimulus associations as their lesioned projection
         # carries them
@@ -680,6 +707,10 @@ class RatBrain:
             params.amygdala, place_value, stim, recognition, pc_gain, perceived
         )
         innate = sensory.innate_salience(params.sensory, stim, obs.centre_floor)
+        # the share of light seeking held in the amygdala as the lit objects' pre-conditioned
+        # value (amygdala.preconditioned_light; 0: all of it innate in the sensory pathway)
+        innate, held = amy.preconditioned_light(params.amygdala, innate)
+        values = values + held
 
         inputs = {
             "whiskers": sensory.touch_salience(obs.whiskers),

@@ -142,8 +142,9 @@ class Circuit:
     ) -> Circuit:
         """Project ``source`` (an input or population) onto population ``target``.
 
-        ``pattern`` is ``"one_to_one"``, ``"all_to_all"`` (diffuse), ``"all_but_self"`` or an
-        explicit ``(target.n, source.n)`` weight matrix (then ``weight`` scales it). Negative
+        ``pattern`` is ``"one_to_one"``, ``"all_to_all"`` (diffuse), ``"all_but_self"``,
+        ``"max"`` (every target unit receives the largest source output) or an explicit
+        ``(target.n, source.n)`` weight matrix (then ``weight`` scales it). Negative
         weights inhibit. The projection is named ``"source->target"`` unless ``name`` is given.
         ``modulation={"dopamine": 1.0}`` multiplies the contribution by ``1 + 1.0 * dopamine``.
 
@@ -188,6 +189,16 @@ class Circuit:
             raise CircuitError(
                 f"transfer='stored' of {name!r} keeps learnt weights that drive nothing: it "
                 "needs a learning rule (rule=)"
+            )
+        if rule is not None and pattern == "max":
+            raise CircuitError(
+                f"projection {name!r}: a plastic projection learns a weight matrix, and pattern "
+                "'max' has none; give a linear pattern"
+            )
+        if transfer != "linear" and pattern == "max":
+            raise CircuitError(
+                f"projection {name!r}: pattern 'max' reads its source linearly; it takes no "
+                f"transfer={transfer!r}"
             )
         if rule is not None and pattern != "matrix":
             weight, pattern = full_matrix(pattern, weight, n_target, n_source), "matrix"
@@ -489,10 +500,9 @@ def _check_weight(name, source, target, weight, pattern, n_source, n_target):
     """The weight array and pattern of a projection, checked."""
     weight = np.asarray(weight, dtype=np.float32)
     if isinstance(pattern, str):
-        if pattern not in PATTERNS[:3]:
-            raise CircuitError(
-                unknown_name_message("pattern", pattern, PATTERNS[:3]) + " or a matrix"
-            )
+        named = tuple(p for p in PATTERNS if p != "matrix")
+        if pattern not in named:
+            raise CircuitError(unknown_name_message("pattern", pattern, named) + " or a matrix")
         if pattern in ("one_to_one", "all_but_self") and n_source != n_target:
             raise CircuitError(
                 f"{pattern} projection {name!r} needs equal sizes: source {source!r} has "

@@ -54,6 +54,7 @@ LINESTYLES = {
     "all_to_all": "dashed",
     "all_but_self": "dotted",
     "matrix": "dashdot",
+    "max": (0, (5, 1, 1, 1, 1, 1)),
 }
 """Line style per projection pattern."""
 
@@ -62,6 +63,7 @@ PATTERN_LABELS = {
     "all_to_all": "diffuse (all-to-all)",
     "all_but_self": "lateral (all but self)",
     "matrix": "matrix",
+    "max": "max-pooled (the largest source output)",
 }
 
 _AREA_FILLS = ("#f4f4f9", "#f3f8f1", "#fbf4ef", "#f2f6fa", "#f9f2f7", "#f5f5ee")

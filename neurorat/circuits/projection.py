@@ -8,8 +8,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-PATTERNS = ("one_to_one", "all_to_all", "all_but_self", "matrix")
+PATTERNS = ("one_to_one", "all_to_all", "all_but_self", "matrix", "max")
 """How the units of a projection connect (see :class:`Projection`)."""
+
+LINEAR_PATTERNS = PATTERNS[:4]
+"""The patterns that stand for a weight matrix (:func:`full_matrix`); ``"max"`` does not."""
 
 TRANSFERS = ("linear", "gaussian_match", "stored")
 """How a projection reads its source (see :class:`Projection`)."""
@@ -21,8 +24,9 @@ class Projection:
 
     ``pattern`` is how units connect: ``"one_to_one"`` (unit i to unit i), ``"all_to_all"``
     (diffuse: every target unit receives the summed source output), ``"all_but_self"`` (the sum
-    over all *other* source units; lateral inhibition) or ``"matrix"`` (an explicit
-    ``(target, source)`` weight matrix). ``weight`` holds the values (a read-only array: a
+    over all *other* source units; lateral inhibition), ``"matrix"`` (an explicit
+    ``(target, source)`` weight matrix) or ``"max"`` (max-pooled: every target unit receives the
+    largest source output, times the weight; not linear, so it has no matrix). ``weight`` holds the values (a read-only array: a
     scalar, one per target unit, or the matrix). ``modulation`` maps circuit parameter names to
     coefficients ``k``: the contribution is multiplied by ``prod(1 + k * parameter)`` (dopamine
     on the striatum, for example).
@@ -81,6 +85,8 @@ def project(pattern: str, weight: jax.Array, source_output: jax.Array, target_si
         return weight * (jnp.sum(source_output) - source_output)
     if pattern == "matrix":
         return weight @ source_output
+    if pattern == "max":
+        return weight * jnp.max(source_output) * jnp.ones((target_size,), source_output.dtype)
     raise ValueError(f"unknown projection pattern {pattern!r}; expected one of {PATTERNS}")
 
 
@@ -109,4 +115,6 @@ def full_matrix(pattern: str, weight: np.ndarray, n_target: int, n_source: int) 
         return (lateral * column).astype(np.float32)
     if pattern == "matrix":
         return w
+    if pattern == "max":
+        raise ValueError("pattern 'max' (the largest source output) is not linear: no matrix")
     raise ValueError(f"unknown projection pattern {pattern!r}; expected one of {PATTERNS}")

@@ -409,8 +409,9 @@ def _export(circuit, lesion) -> _Export:
                 f"model, so it holds only lesions that last the whole run (e.g. {str(whole_run)!r})"
             )
     for p in circuit.projection_specs:
-        if p.plastic or p.transfer != "linear":
+        if p.plastic or p.transfer != "linear" or p.pattern == "max":
             what = "is plastic" if p.plastic else f"reads its source by {p.transfer}"
+            what = "reads the largest of its source's outputs" if p.pattern == "max" else what
             raise NeuroMLError(
                 f"projection {p.name!r} {what}: the NeuroML export writes fixed, linear "
                 "(continuous) projections only"

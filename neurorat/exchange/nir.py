@@ -182,8 +182,9 @@ def _checked(circuit, lesion):
                 "writes spiking pools (LIFPool) only; build the circuit with neurons='lif'"
             )
     for p in d.projection_specs:
-        if p.plastic or p.transfer != "linear":
+        if p.plastic or p.transfer != "linear" or p.pattern == "max":
             what = "is plastic" if p.plastic else f"reads its source by {p.transfer}"
+            what = "reads the largest of its source's outputs" if p.pattern == "max" else what
             raise NIRError(f"projection {p.name!r} {what}: NIR holds fixed linear weights only")
     resolved = _resolved(d, lesion)  # unknown names: LesionError with the nearest name
     for term in resolved.lesion.terms:

@@ -239,3 +239,35 @@ def selection_fractions(run, rest=None, read_out=None, stage=None) -> dict:
             steps["dorsal_control"], stage_of, among=occluded
         ),
     }
+
+
+SENSITIVITY_SELECTED = (0.0, 0.1, 0.25, 0.4, 0.5, 0.75, 0.9)
+"""The ``selected`` values of :func:`read_out_sensitivity` by default (fractions of rest)."""
+SENSITIVITY_CLOSELY_FOUGHT = (0.5, 0.75, 1.0)
+"""The ``closely_fought`` values of :func:`read_out_sensitivity` by default."""
+
+
+def read_out_sensitivity(
+    run, rest=None, selected=SENSITIVITY_SELECTED, closely_fought=SENSITIVITY_CLOSELY_FOUGHT
+):
+    """Clean selection, indecision and closely fought per stage (fractions of control steps,
+    any dims in front of ``time`` pooled) as the read-out's definitions vary, from one run or a
+    batch's kept arrays (no new simulation): an ``xarray.Dataset`` over ``selected``,
+    ``closely_fought`` and ``stage``."""
+    import xarray as xr
+
+    stage_of = np.asarray(run["stage"])
+    shape = (len(selected), len(closely_fought), len(STAGES))
+    out = {name: np.zeros(shape) for name in ("clean_selection", "indecision", "closely_fought")}
+    for i, s in enumerate(selected):
+        for j, f in enumerate(closely_fought):
+            steps = selection_steps(run, rest, {"selected": s, "closely_fought": f})
+            for k, stage in enumerate(STAGES):
+                within = stage_of == stage
+                out["clean_selection"][i, j, k] = steps["clean"][..., within].mean()
+                out["indecision"][i, j, k] = steps["indecision"][..., within].mean()
+                out["closely_fought"][i, j, k] = steps["closely_fought"][..., within].mean()
+    dims = ("selected", "closely_fought_below", "stage")
+    coords = {"selected": list(selected), "closely_fought_below": list(closely_fought),
+              "stage": list(STAGES)}  # fmt: skip
+    return xr.Dataset({k: (dims, v) for k, v in out.items()}, coords=coords)

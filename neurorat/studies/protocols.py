@@ -230,11 +230,12 @@ def _plus_maze_experiment(physics: str, stages: tuple, brain: tuple = ()):
     return PlusMazeExperiment(physics, protocol=protocol, config=BrainConfig(**dict(brain)))
 
 
-BRAIN_OPTIONS = {"neurons": "rate", "neurons_per_channel": 100}
+BRAIN_OPTIONS = {"neurons": "rate", "neurons_per_channel": 100, "place_code": "landmarks",
+                 "override_copy": "sum"}  # fmt: skip
 """The plus-maze study's options that build its brain (``BrainConfig`` fields, checked as the
-parameters ``brain.neurons`` and ``brain.neurons_per_channel``): ``neurons="lif"`` makes every
-rat a spiking rat, whose study also reports each pool's firing rate
-(:mod:`neurorat.studies.firing_rates`)."""
+parameters ``brain.<option>``): ``neurons="lif"`` makes every rat a spiking rat, whose study
+also reports each pool's firing rate (:mod:`neurorat.studies.firing_rates`); ``place_code`` and
+``override_copy`` choose the paper's forms of two mechanisms (``docs/replication.md``)."""
 
 SPIKING_SLOWDOWN = 90.0
 """How many times fewer rat-steps/s a batch of spiking rats (50 neurons per channel) runs than
