@@ -23,6 +23,7 @@ _MODULES = (
     "plus_maze_metrics",
     "plus_maze_plots",
     "plus_maze_records",
+    "plus_maze_selection",
     "selection",
     "selection_plots",
 )

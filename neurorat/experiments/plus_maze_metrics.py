@@ -306,7 +306,9 @@ def selection_read_outs(
     disinhibition: float,
     closely_fought: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Clean selection and closely fought per control step, recomputed from a full recording's
+    """The motor module's definitions (labelled *motor threshold* and *loosened* in the tables;
+    the paper's are :func:`~neurorat.experiments.plus_maze_selection.selection_steps`): clean
+    selection and closely fought per control step, recomputed from a recording's
     GPi outputs (``dorsal.gpi``, ``ventral.gpi``) and ventral saliences with the read-out
     thresholds given (fractions of the resting levels ``rest_dorsal`` (4,), ``rest_ventral``
     (9,)), by the definitions the brain uses (:meth:`~neurorat.agent.RatBrain.step`): a
@@ -337,8 +339,9 @@ def selection_sensitivity(
     disinhibition=(0.9, 0.75, 0.5, 0.4, 0.25, 0.1),
     closely_fought=(1.0, 0.75, 0.5),
 ) -> xr.Dataset:
-    """Clean selection and closely fought per stage (fractions of control steps) as the
-    read-out thresholds vary, from full recordings (:func:`selection_read_outs`); any dims in
+    """The motor module's definitions as their thresholds vary (the paper's:
+    :func:`~neurorat.experiments.plus_maze_selection.read_out_sensitivity`): clean selection
+    and closely fought per stage (fractions of control steps), from recordings (:func:`selection_read_outs`); any dims in
     front of ``time`` (``seed``) are averaged over. Dims ``disinhibition``, ``closely_fought``,
     ``stage``."""
     stage = ds.stage.values
