@@ -49,7 +49,8 @@ def check_outputs(out, conditions, printed):
     assert list(ds.condition.values) == conditions and ds.sizes["seed"] == 2
     text = (out / "replication.md").read_text()
     assert text in printed  # the table printed is the table written
-    assert "| measure | " + " | ".join(f"{c} (n=2)" for c in conditions) + " |" in text
+    assert "| measure | paper | " + " | ".join(f"{c} (n=2)" for c in conditions) + " |" in text
+    assert "| clean_selection_recall | 98.3% (62 of 3750 unclean) | " in text  # the paper's
     for measure in MEASURES:
         assert f"| {measure} | " in text
     record = json.loads((out / "replication.json").read_text())
