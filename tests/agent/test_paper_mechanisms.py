@@ -193,3 +193,18 @@ def test_exports_refuse_a_max_pooled_projection_by_name(tmp_path):
     c.connect("x", "y", 1.0, "max")
     with pytest.raises(NeuroMLError, match="'x->y' reads the largest"):
         to_neuroml(c.build(), tmp_path / "max.nml")
+
+
+def test_a_study_takes_the_static_forms_as_protocol_options():
+    from neurorat.studies.protocols import StudyError, make_protocol
+
+    protocol = make_protocol("plus_maze", "kinematic", {"place_code": "objects",
+                                                        "override_copy": "max"})  # fmt: skip
+    assert protocol.config.place_code == "objects" and protocol.config.override_copy == "max"
+    assert protocol.brain_options == {"place_code": "objects", "override_copy": "max"}
+    assert protocol.circuit.inputs["place_configuration"].size == 20
+    with pytest.raises(StudyError, match="did you mean 'objects'"):
+        make_protocol("plus_maze", "kinematic", {"place_code": "object"})
+    # the light value is a parameter: conditions of one study may differ in it
+    condition = protocol.condition("amygdala+amygdala.preconditioned_light=1")
+    assert condition.settings == {"amygdala.preconditioned_light": 1.0}
