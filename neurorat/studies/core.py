@@ -669,7 +669,7 @@ def study(
         maze; ignored by ``selection`` (recorded as ``"none"``).
     out : a folder to make the study resumable (see below); ``None`` keeps it in memory.
     batch_size : runs per vmapped batch (memory grows linearly with it; 16 kinematic plus-maze
-        runs take about 30 MB without ``record``).
+        runs take about 60 MB without ``record``).
     meter : a progress meter over runs (:class:`~neurorat.runtime.TqdmProgressMeter`: a bar;
         default none).
     record : also return every run's recording, variables ``rec_<name>`` over (``condition``,

@@ -26,7 +26,7 @@ import xarray as xr
 from neurorat._core.names import unknown_name_message
 from neurorat.environments.constants import STAGES, check_physics
 from neurorat.errors import StudyError
-from neurorat.experiments.plus_maze.records import METRICS, RUN_ARRAYS
+from neurorat.experiments.plus_maze.records import METRICS, RUN_ARRAYS, STAGE_FRACTIONS
 from neurorat.experiments.plus_maze.records import metric_docs as docs_of
 from neurorat.lesion import Lesion
 from neurorat.recordings.schema import Schema, Variable
@@ -157,6 +157,7 @@ class StudyProtocol:
 # ---------------------------------------------------------------------------------- plus maze
 PLUS_MAZE_KEY_METRICS = (
     "clean_selection_overall",
+    "indecision_recall",
     "closely_fought_recall",
     "recall_descending",
     "recall_descending_fraction",
@@ -176,7 +177,7 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
     from neurorat.experiments.plus_maze.metrics import is_descending
 
     out = {}
-    for group in ("clean_selection", "closely_fought"):
+    for group in STAGE_FRACTIONS:
         for stage in (*STAGES, "overall"):
             out[f"{group}_{stage}"] = float(m[group][stage])
     for key, value in m["landmark_occluded_steps"].items():
@@ -218,18 +219,22 @@ def flatten_plus_maze_metrics(m: dict) -> tuple[dict, dict]:
 def _plus_maze_experiment(physics: str, stages: tuple, brain: tuple = ()):
     """One compiled experiment per (physics, protocol, brain), reused across studies in a
     process; ``brain``: the ``BrainConfig`` fields that differ from the default."""
-    from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment, PlusMazeProtocol
+    from neurorat.experiments.plus_maze.experiment import (
+        PlusMazeExperiment,
+        PlusMazeProtocol,
+    )
     from neurorat.models.rat.brain import BrainConfig
 
     protocol = PlusMazeProtocol(**dict(stages))
     return PlusMazeExperiment(physics, protocol=protocol, config=BrainConfig(**dict(brain)))
 
 
-BRAIN_OPTIONS = {"neurons": "rate", "neurons_per_channel": 100}
+BRAIN_OPTIONS = {"neurons": "rate", "neurons_per_channel": 100, "place_code": "landmarks",
+                 "override_copy": "sum"}  # fmt: skip
 """The plus-maze study's options that build its brain (``BrainConfig`` fields, checked as the
-parameters ``brain.neurons`` and ``brain.neurons_per_channel``): ``neurons="lif"`` makes every
-rat a spiking rat, whose study also reports each pool's firing rate
-(:mod:`neurorat.studies.firing_rates`)."""
+parameters ``brain.<option>``): ``neurons="lif"`` makes every rat a spiking rat, whose study
+also reports each pool's firing rate (:mod:`neurorat.studies.firing_rates`); ``place_code`` and
+``override_copy`` choose the paper's forms of two mechanisms (``docs/replication.md``)."""
 
 SPIKING_SLOWDOWN = 90.0
 """How many times fewer rat-steps/s a batch of spiking rats (50 neurons per channel) runs than
@@ -250,7 +255,10 @@ class PlusMazeStudy(StudyProtocol):
     key_metrics = PLUS_MAZE_KEY_METRICS
     coords = {d.name: list(d.coords) for d in RUN_ARRAYS.dims}
     recording_bytes_per_step = 1100  # a full recording: ~11 MB per 10,250-step run
-    trace_bytes_per_step = 200  # 16 lanes of 10,250 steps: ~30 MB without record
+    # without record a lane keeps every run's variables, the selection read-outs' GPi and
+    # saliences among them: 16 lanes of 10,250 steps add ~58 MB at their peak (~23 MB before
+    # those were kept; benchmarks/read_out_memory.py, docs/benchmarks.md)
+    trace_bytes_per_step = 360
     extra_values = sum(
         math.prod(RUN_ARRAYS.dim(d).size for d in v.dims) for v in RUN_ARRAYS.variables
     )  # recall_order, pretraining_order, arm_reward: 12
@@ -365,11 +373,12 @@ class PlusMazeStudy(StudyProtocol):
         recording = Recording() if record else Recording(variables=METRICS)
         records = exp.run_pairs(pairs, recording=recording, meter=meter, entries=self._entries)
         over_time = exp.time_coordinates()  # one run's time, step and stage: every lane's
+        rest = exp.brain.resting_gpi  # the selection read-outs are fractions of it
         results = []
         for i, (lesion, seed) in enumerate(pairs):
             one = {k: v[i] for k, v in records.items()}
             run = {**one, **over_time}
-            metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(run))
+            metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(run, rest=rest))
             if self.pools:
                 metrics |= mean_firing_rates(run, self.pools, dt=exp.env.control_dt)
             recording = None
@@ -492,7 +501,10 @@ class SelectionStudy(StudyProtocol):
 
     def run_batch(self, pairs, *, record: bool, meter=None) -> list[dict]:
         """All pairs' lesions as one vmapped ``condition`` batch of the standard experiment."""
-        from neurorat.experiments.selection.experiment import phase_table, standard_experiment
+        from neurorat.experiments.selection.experiment import (
+            phase_table,
+            standard_experiment,
+        )
 
         o = self.options
         # one condition per pair, labelled apart so that repeated lesions are allowed

@@ -48,7 +48,7 @@ def drawn(ax, prefix):
 
 
 def test_every_node_and_projection_is_drawn(rat):
-    fig, ax = rat.plot()
+    fig, ax = plot_circuit(rat)
     assert fig is ax.figure
     nodes = drawn(ax, "node:")
     assert set(nodes) == set(rat.inputs) | set(rat.populations)

@@ -16,8 +16,18 @@ matplotlib.use("Agg")
 import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-API_PAGES = ("populations", "circuits", "lesion", "models", "environments", "runtime",
-             "experiments", "recordings", "analysis", "plots")
+API_PAGES = (
+    "populations",
+    "circuits",
+    "lesion",
+    "models",
+    "environments",
+    "runtime",
+    "experiments",
+    "recordings",
+    "analysis",
+    "plots",
+)
 
 
 def write_figures(images: Path) -> list[Path]:

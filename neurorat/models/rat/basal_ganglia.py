@@ -91,7 +91,10 @@ class BasalGangliaStep(AreaStep):
         copy = Ramp(config.override_threshold, config.override_gain)
         c.add_population("dorsal_copy", LeakyIntegrator(1, tau=0.005, output=copy),
                          area="ventral_basal_ganglia", dim="copy_unit")  # fmt: skip
-        c.connect("dorsal_salience", "dorsal_copy", 1.0, "all_to_all")
+        # the summed dorsal saliences, or with override_copy="max" the largest: the paper's
+        # "high gain copy of the most salient signal"
+        pattern = "all_to_all" if config.override_copy == "sum" else "max"
+        c.connect("dorsal_salience", "dorsal_copy", 1.0, pattern)
         override = np.zeros((len(ORIENTING), 1))
         override[-1] = 1.0
         # ... and the same copy inhibits the orienting channels, so that a collision or feeding

@@ -36,6 +36,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from neurorat._core.modules import pytree_dataclass
 from neurorat._core.names import unknown_name_message
@@ -196,6 +197,15 @@ class RatBrain:
         brain = object.__new__(RatBrain)
         brain.__dict__.update(self.__dict__, resting=resting)
         return brain
+
+    @property
+    def resting_gpi(self):
+        """The resting GPi output of the dorsal (4) and ventral (9) basal ganglia at zero
+        salience: what the motor's selection threshold and the selection read-outs
+        (:mod:`neurorat.experiments.plus_maze.selection`) are fractions of."""
+        if self.resting is None:
+            raise ParameterError("the brain's resting levels are not calibrated")
+        return np.asarray(self.resting.dorsal), np.asarray(self.resting.ventral)
 
     def records(self) -> tuple:
         """Every variable the brain's areas record, in order (the circuit declares its

@@ -5,8 +5,13 @@ from __future__ import annotations
 
 from neurorat.errors import ParameterError
 from neurorat.models.gpr import VARIANTS
+from neurorat.models.rat.parahippocampus import PLACE_CODES
 from neurorat.models.spiking_basal_ganglia import MAX_NEURONS_PER_CHANNEL, NEURONS, SPIKING_DT
 from neurorat.parameters import field, parameter_set
+
+OVERRIDE_COPIES = ("sum", "max")
+"""What the dorsal override copies (``brain.override_copy``): the sum of the dorsal saliences,
+or the largest of them (a max-pooled projection)."""
 
 _OVERRIDE = (
     "our choice: the override saturates at a dorsal salience of 0.2, about where the 4-channel "
@@ -20,8 +25,11 @@ class BrainConfig:
 
     control_dt: seconds per control step (the environment's); substeps: circuit steps per
     control step (the basal ganglia integrate at control_dt / substeps); capacity: place-cell
-    slots; override_gain / override_threshold: slope and threshold of the high-gain copy of the
-    dorsal input into the ventral basal ganglia's override channel;
+    slots; place_code: the form of the place cells' input (:mod:`~neurorat.models.rat.parahippocampus`);
+    override_gain / override_threshold: slope and threshold of the high-gain copy of the
+    dorsal input into the ventral basal ganglia's override channel; override_copy: what it
+    copies (the summed dorsal saliences, or the largest); override_inhibition: its inhibition of
+    the orienting channels;
     variant / dopamine: the basal ganglia model (both are GPR 2001 in the paper); ``dopamine``
     is the default level of both basal ganglia and the level their resting output (the
     selection threshold) is computed at -- the circuit parameters ``dorsal.dopamine`` /
@@ -54,6 +62,14 @@ class BrainConfig:
     override_threshold: float = field(
         0.1, low=0.0, static=True, doc="threshold of that copy", source=_OVERRIDE
     )
+    override_copy: str = field(
+        "sum", choices=OVERRIDE_COPIES, static=True,
+        doc="what the dorsal override copies: 'sum', the summed dorsal saliences (not the "
+        "paper's), or 'max', the most salient dorsal signal (the paper's)",
+        source="Koene et al. sec. 2.1: 'a high gain copy of the most salient signal to the "
+        "dorsal pathway is used as an additional input to the ventral path'; the default is "
+        "ours (docs/replication.md, mechanisms)",
+    )  # fmt: skip
     override_inhibition: float = field(
         1.0, low=0.0, static=True,
         doc="weight of the dorsal copy's inhibition of the 8 orienting channels (0: the copy "
@@ -61,6 +77,15 @@ class BrainConfig:
         source="our completion of the paper's dorsal override (Koene et al. 2.1; "
         "docs/replication.md): without it a salient orienting channel stays dis-inhibited "
         "beside the override channel and the rat stops at walls",
+    )  # fmt: skip
+    place_code: str = field(
+        "landmarks", choices=tuple(PLACE_CODES), static=True,
+        doc="the place cells' input: 'landmarks', the angle between the two landmarks and their "
+        "apparent sizes (not the paper's), or 'objects', the visual angles between the "
+        "landmarks and each visual object in the maze (the paper's)",
+        source="Koene et al. sec. 2.1: 'a vector specifying the visual angles between the "
+        "external landmarks and each visual object in the maze'; the default is ours "
+        "(docs/replication.md, mechanisms)",
     )  # fmt: skip
     variant: str = field(
         "gpr2001", choices=VARIANTS, static=True, doc="the basal ganglia model of both loops",

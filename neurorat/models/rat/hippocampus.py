@@ -39,6 +39,7 @@ import numpy as np
 from neurorat._core.modules import pytree_dataclass
 from neurorat.circuits.plasticity import Imprint, Recruitment
 from neurorat.models.rat.area import Area, AreaStep, Gate, register
+from neurorat.models.rat.parahippocampus import PLACE_CODES
 from neurorat.models.rat.sensory import (
     PathIntegration,
     align_to_landmarks,
@@ -369,8 +370,9 @@ class HippocampusStep(AreaStep):
         n = self.config.capacity
         defaults = HippocampalParams(capacity=n)
         c.add_population("place_cells", relay(n), area="hippocampus", dim="cell")
+        code = PLACE_CODES[self.config.place_code]  # the place code's size (its form is static)
         c.connect(
-            "place_configuration", "place_cells", pattern=np.zeros((n, 4)), name=PLACE_MAP,
+            "place_configuration", "place_cells", pattern=np.zeros((n, code)), name=PLACE_MAP,
             rule=recruitment_rule(defaults), transfer="gaussian_match",
             width=HippocampalParams().place_width,
         )  # fmt: skip

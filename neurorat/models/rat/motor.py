@@ -221,11 +221,12 @@ class Motor(Area):
                  "brain.wheels", "always"),
         Variable("mode", T, "", f"motor mode ({_MODES}; labels in attr mode_labels)", "int32",
                  "brain.mode", "always"),
-        Variable("clean_selection", T, "", "exactly one action selected", "bool",
-                 "brain.clean_selection", "always"),
-        Variable("closely_fought", T, "",
-                 "the runner-up ventral channel was also nearly dis-inhibited", "bool",
-                 "brain.closely_fought", "always"),
+        Variable("clean_selection", T, "", "exactly one action selected at the motor's "
+                 "threshold (motor.disinhibition x rest; the paper's read-outs: "
+                 "plus_maze.selection)", "bool", "brain.clean_selection", "always"),
+        Variable("closely_fought", T, "", "the runner-up ventral channel below "
+                 "motor.closely_fought x rest (a loosened definition; the paper's: "
+                 "plus_maze.selection)", "bool", "brain.closely_fought", "always"),
         Variable("dorsal_selected", T + ("dorsal_channel",), "", "dis-inhibited dorsal channels",
                  "bool", "brain.dorsal_selected"),
         Variable("ventral_selected", T + ("sector",), "", "dis-inhibited orienting sectors",
