@@ -51,6 +51,9 @@ import re
 from neurorat._names import unknown_name_message
 
 SHAM_WORDS = ("", "sham", "intact", "none", "control")
+MAX_TERMS = 1000
+"""The most terms one lesion may have (the gain table holds one entry per window of a target;
+a longer lesion is refused at once, before anything is resolved)."""
 UNITS = {"s": 1.0, "ms": 1e-3, "steps": None, "step": None}
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _TERM = re.compile(
@@ -112,13 +115,21 @@ class LesionTerm:
     def __str__(self) -> str:
         text = self.key
         if self.value is not None:
-            text += f"={self.value:g}"
+            text += f"={_exact(self.value)}"
         if self.has_window:
-            start = "" if self.start is None else f"{self.start:g}"
-            stop = "" if self.stop is None else f"{self.stop:g}"
+            start = "" if self.start is None else _exact(self.start)
+            stop = "" if self.stop is None else _exact(self.stop)
             unit = "" if self.unit == "s" else self.unit
             text += f"@{start}:{stop}{unit}"
         return text
+
+
+def _exact(x: float) -> str:
+    """``x`` as short text that reads back as the same number: ``0.5``, ``1e-05``, and
+    ``0.1234567`` in full where ``:g`` would round it (so that two conditions differing in a
+    late digit never share a label)."""
+    short = f"{x:g}"
+    return short if float(short) == float(x) else repr(float(x))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,17 +145,25 @@ class Lesion:
     terms: tuple[LesionTerm, ...] = ()
 
     def __post_init__(self):
-        for i, term in enumerate(self.terms):
-            for other in self.terms[:i]:
-                if other.key == term.key and windows_overlap(other, term):
-                    raise LesionError(
-                        f"lesion {'+'.join(str(t) for t in self.terms)!r} names "
-                        f"{term.key!r} twice at overlapping times ({str(other)!r} and "
-                        f"{str(term)!r}): gains would multiply and a parameter would be set "
-                        "twice, so write each target once per time window (one gain, the "
-                        "fraction kept overall, e.g. 'stn=0.25' for 'stn=0.5+stn=0.5'; one level "
-                        "for a parameter such as dopamine), or windows that do not overlap"
-                    )
+        if len(self.terms) > MAX_TERMS:
+            raise LesionError(_too_many(len(self.terms)))
+        groups: dict[str, list[LesionTerm]] = {}
+        for term in self.terms:
+            groups.setdefault(term.key, []).append(term)
+        for terms in groups.values():
+            pair = first_overlap(terms)
+            if pair is not None:
+                other, term = pair
+                shown = "+".join(str(t) for t in self.terms)
+                shown = shown if len(shown) <= 200 else shown[:200] + "..."
+                raise LesionError(
+                    f"lesion {shown!r} names "
+                    f"{term.key!r} twice at overlapping times ({str(other)!r} and "
+                    f"{str(term)!r}): gains would multiply and a parameter would be set "
+                    "twice, so write each target once per time window (one gain, the "
+                    "fraction kept overall, e.g. 'stn=0.25' for 'stn=0.5+stn=0.5'; one level "
+                    "for a parameter such as dopamine), or windows that do not overlap"
+                )
 
     @classmethod
     def parse(cls, spec: str | Lesion | None) -> Lesion:
@@ -157,6 +176,10 @@ class Lesion:
             raise LesionError(f"a lesion is a string or a Lesion, got {type(spec).__name__}")
         if spec.strip().lower() in SHAM_WORDS:
             return cls()
+        if spec.count("+") >= MAX_TERMS:  # a quick bound before any parsing ('+' may be signs)
+            n = len(_split_terms(spec))
+            if n > MAX_TERMS:
+                raise LesionError(_too_many(n))
         terms = []
         for part in _split_terms(spec):
             terms.append(_parse_term(part, spec))
@@ -254,6 +277,40 @@ def _check_term(term: LesionTerm, text: str) -> None:
         )
 
 
+def _too_many(n: int) -> str:
+    return (
+        f"a lesion has at most {MAX_TERMS} terms, this one has {n}: combine windows that "
+        "follow each other into one, or split the condition"
+    )
+
+
+def first_overlap(terms, dt: float | None = None):
+    """Two of ``terms`` (all acting on one target) that act at some common time, as
+    :func:`windows_overlap` decides, or None. Sorting the windows makes this O(n log n): a
+    lesion may have up to :data:`MAX_TERMS` terms."""
+    classes: dict[str, list] = {}
+    for term in terms:  # without dt a window in steps is compared with windows in steps only
+        unit = "steps" if (dt is None and term.has_window and term.unit == "steps") else "time"
+        classes.setdefault(unit, []).append(term)
+    always = [t for t in terms if not t.has_window]
+    if always and len(terms) > 1:  # a term without a window overlaps every other
+        other = next(t for t in terms if t is not always[0])
+        first, second = sorted((always[0], other), key=terms.index)
+        return first, second
+    for group in classes.values():
+        spans = sorted(
+            ((*t.window_seconds(dt or 1.0), t) for t in group), key=lambda x: (x[0], x[1])
+        )
+        reach, holder = -math.inf, None
+        for start, stop, term in spans:
+            if holder is not None and start < reach:
+                first, second = sorted((holder, term), key=terms.index)
+                return first, second
+            if stop > reach:
+                reach, holder = stop, term
+    return None
+
+
 def windows_overlap(a: LesionTerm, b: LesionTerm, dt: float | None = None) -> bool:
     """Whether two terms act at some common time (a term without a window acts always).
 
@@ -275,16 +332,17 @@ def check_repeats(resolved, dt: float | None = None) -> None:
     seen: dict[str, list[LesionTerm]] = {}
     for term, (_, names) in resolved:
         for name in names:
-            for other in seen.get(name, []):
-                if not windows_overlap(other, term, dt):
-                    continue
-                raise LesionError(
-                    f"lesion terms {str(other)!r} and {str(term)!r} both act on {name!r} at "
-                    "overlapping times, so their gains would multiply: lesion each population or "
-                    "projection once per time window (one term with the fraction kept overall), "
-                    "or give the terms windows that do not overlap"
-                )
             seen.setdefault(name, []).append(term)
+    for name, terms in seen.items():
+        pair = first_overlap(terms, dt)
+        if pair is not None:
+            other, term = pair
+            raise LesionError(
+                f"lesion terms {str(other)!r} and {str(term)!r} both act on {name!r} at "
+                "overlapping times, so their gains would multiply: lesion each population or "
+                "projection once per time window (one term with the fraction kept overall), "
+                "or give the terms windows that do not overlap"
+            )
 
 
 def check_windows(lesion, duration: float, dt: float, *, steps: int | None = None,

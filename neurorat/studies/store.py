@@ -24,9 +24,13 @@ import numpy as np
 import xarray as xr
 
 from neurorat.recording import load, save, write_json
+from neurorat.studies import identity
 from neurorat.studies.protocols import StudyError
 
-FORMAT = "neurorat-study/1"
+FORMAT = "neurorat-study/2"
+LEGACY_FORMATS = ("neurorat-study/1",)
+"""Manifest formats this version resumes (their condition keys are upgraded: see
+:mod:`neurorat.studies.identity`)."""
 MANIFEST = "manifest.json"
 BATCHES = "batches"
 RESULT = "study.nc"
@@ -35,8 +39,9 @@ FIXED = ("format", "protocol", "physics", "parameters", "record")
 
 
 def lesion_key(lesion) -> str:
-    """An exact, hashable identity of a lesion (its terms with full-precision numbers)."""
-    return json.dumps([[t.target, t.value, t.start, t.stop, t.unit] for t in lesion.terms])
+    """A run's condition identity in the store: every field of every term
+    (:func:`neurorat.studies.identity.condition_key`)."""
+    return identity.condition_key(lesion)
 
 
 class SeedChain(Sequence):
@@ -186,12 +191,41 @@ def read_manifest(out: Path) -> dict | None:
             manifest = json.load(handle)
     except (OSError, ValueError) as error:
         raise StudyError(f"cannot read {path}: {error}") from None
-    if manifest.get("format") != FORMAT:
+    if not isinstance(manifest, dict) or manifest.get("format") not in (FORMAT, *LEGACY_FORMATS):
+        found = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
         raise StudyError(
-            f"{path} is not a neurorat study manifest (format {manifest.get('format')!r}, "
+            f"{path} is not a neurorat study manifest (format {found!r}, "
             f"expected {FORMAT!r}); use a new output folder"
         )
+    if manifest["format"] in LEGACY_FORMATS:
+        manifest = _upgrade_manifest(manifest, path)
     return manifest
+
+
+def _upgrade_manifest(manifest: dict, path: Path) -> dict:
+    """A legacy manifest with its condition keys rebuilt as :func:`lesion_key` makes them."""
+    conditions = manifest.get("conditions")
+    if not isinstance(conditions, dict):
+        raise StudyError(f"cannot read the conditions of {path}: {conditions!r}")
+    upgraded = {}
+    for name, entry in conditions.items():
+        try:
+            key = identity.upgrade_legacy_key(entry["key"], entry["lesion"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise StudyError(f"cannot read condition {name!r} of {path}: {error}") from None
+        upgraded[name] = {**entry, "key": key}
+    return {**manifest, "format": FORMAT, "conditions": upgraded}
+
+
+def run_keys(ds: xr.Dataset) -> list[str]:
+    """The condition keys of a batch file's runs; a batch written before
+    :data:`~neurorat.studies.identity.IDENTITY` has its legacy keys upgraded (from its
+    ``lesion`` coordinate)."""
+    keys = [str(k) for k in ds.lesion_key.values]
+    if ds.attrs.get("condition_identity") == identity.IDENTITY:
+        return keys
+    return [identity.upgrade_legacy_key(key, str(text))
+            for key, text in zip(keys, ds.lesion.values, strict=True)]  # fmt: skip
 
 
 def _normal(value):
@@ -280,7 +314,7 @@ def batch_dataset(pairs, results, metric_names) -> xr.Dataset:
         "lesion": ("run", [str(lesion) for lesion, _ in pairs]),
         "seed": ("run", [int(seed) for _, seed in pairs]),
     }
-    ds = xr.Dataset(data, coords=coords)
+    ds = xr.Dataset(data, coords=coords, attrs={"condition_identity": identity.IDENTITY})
     recordings = [r["recording"] for r in results]
     if recordings[0] is not None:
         rec = xr.concat(recordings, dim="run", coords="minimal", compat="override")
@@ -309,8 +343,8 @@ def read_batches(out: Path) -> dict:
         except Exception as error:  # a damaged file names itself
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
                              "runs") from None  # fmt: skip
-        for i, (key, seed) in enumerate(zip(ds.lesion_key.values, ds.seed.values, strict=True)):
-            runs.setdefault((str(key), int(seed)), (ds, i))
+        for i, (key, seed) in enumerate(zip(run_keys(ds), ds.seed.values, strict=True)):
+            runs.setdefault((key, int(seed)), (ds, i))
     return runs
 
 
@@ -321,8 +355,7 @@ def done_keys(out: Path) -> set:
         try:
             with xr.open_dataset(path) as ds:
                 keys.update(
-                    (str(k), int(s))
-                    for k, s in zip(ds.lesion_key.values, ds.seed.values, strict=True)
+                    (k, int(s)) for k, s in zip(run_keys(ds), ds.seed.values, strict=True)
                 )
         except Exception as error:
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
