@@ -15,6 +15,9 @@ import numpy as np
 import xarray as xr
 
 from neurorat._atomic import atomic_path
+from neurorat._integrity import DamagedFileError, checksummed, open_checked, seal, verify
+
+__all__ = ["DamagedFileError", "json_attr", "load", "provenance", "save", "write_json"]
 
 
 def provenance() -> dict:
@@ -28,9 +31,11 @@ def provenance() -> dict:
 
 def save(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``dataset`` to NetCDF atomically (temp file in the same folder, then rename), so a
-    crash never leaves a half-written file under ``path``."""
+    crash never leaves a half-written file under ``path``. Every variable carries checksums
+    (:mod:`neurorat._integrity`), so a damaged file is refused when read (:func:`load`)."""
     with atomic_path(path) as tmp:
-        dataset.to_netcdf(tmp)
+        dataset.to_netcdf(tmp, encoding=checksummed(dataset))
+        seal(tmp)
     return Path(path)
 
 
@@ -42,7 +47,9 @@ def load(path: str | os.PathLike) -> xr.Dataset:
     """Read a recording written by :func:`save` (loaded into memory, file closed).
 
     Raises ``ValueError`` ("... is not a NetCDF file") for a file of another kind, whatever its
-    name, and ``OSError`` for one that cannot be read."""
+    name, :class:`DamagedFileError` (a ``ValueError``) naming the file and the variable for one
+    whose checksums fail or that cannot be opened, and ``OSError`` for one that cannot be
+    read at all."""
     with open(path, "rb") as handle:
         head = handle.read(8)
     if not head.startswith(NETCDF_SIGNATURES):
@@ -53,8 +60,8 @@ def load(path: str | os.PathLike) -> xr.Dataset:
             f"{os.fspath(path)} is not a NetCDF file ({kind}); neurorat recordings are NetCDF "
             "files written by neurorat.save or the command line"
         )
-    with xr.open_dataset(path) as ds:
-        return ds.load()
+    with open_checked(path) as ds:
+        return verify(ds, path).load()
 
 
 def json_attr(value) -> str:

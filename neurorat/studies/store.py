@@ -349,14 +349,20 @@ def read_batches(out: Path) -> dict:
 
 
 def done_keys(out: Path) -> set:
-    """``(lesion_key, seed)`` of the finished runs in ``out`` (reads only the coordinates)."""
+    """``(lesion_key, seed)`` of the finished runs in ``out``. Every batch file is read whole,
+    so that a damaged one (its checksums fail) is refused before any work, naming the file and
+    the variable, not found only when the study is assembled."""
+    from neurorat import _interrupt
+    from neurorat.recording import open_checked, verify
+
     keys = set()
     for path in batch_files(out):
+        _interrupt.check()
         try:
-            with xr.open_dataset(path) as ds:
-                keys.update(
-                    (k, int(s)) for k, s in zip(run_keys(ds), ds.seed.values, strict=True)
-                )
+            with open_checked(path) as ds:
+                verify(ds, path)
+                keys.update((k, int(s)) for k, s in zip(run_keys(ds), ds.seed.values,
+                                                        strict=True))  # fmt: skip
         except Exception as error:
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
                              "runs") from None  # fmt: skip
