@@ -45,6 +45,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))
     parser.add_argument("--out", type=Path, default=Path("out/bg_sweep"))
     args = parser.parse_args(argv)
+    from neurorat import enable_compilation_cache
+
+    enable_compilation_cache()  # a second run skips most compiling ($NEURORAT_JAX_CACHE)
     n, phase_duration = (4, 0.3) if args.small else (11, 1.0)
     args.out.mkdir(parents=True, exist_ok=True)
 

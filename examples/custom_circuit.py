@@ -51,6 +51,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))
     parser.add_argument("--out", type=Path, default=Path("out/custom_circuit"))
     args = parser.parse_args(argv)
+    from neurorat import enable_compilation_cache
+
+    enable_compilation_cache()  # a second run skips most compiling ($NEURORAT_JAX_CACHE)
     duration = 0.2 if args.small else 2.0
     args.out.mkdir(parents=True, exist_ok=True)
 

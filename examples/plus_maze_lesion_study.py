@@ -30,6 +30,9 @@ def main(argv=None):
     parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))
     parser.add_argument("--out", type=Path, default=Path("out/plus_maze_study"))
     args = parser.parse_args(argv)
+    from neurorat import enable_compilation_cache
+
+    enable_compilation_cache()  # a second run skips most compiling ($NEURORAT_JAX_CACHE)
     seeds = 2 if args.small else 8
     options = {"pretraining": 60, "training": 60, "recall": 60} if args.small else None
 

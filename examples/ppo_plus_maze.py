@@ -95,6 +95,9 @@ def main(argv=None):
     parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))
     parser.add_argument("--out", type=Path, default=Path("out/ppo_plus_maze.png"))
     args = parser.parse_args(argv)
+    from neurorat import enable_compilation_cache
+
+    enable_compilation_cache()  # a second run skips most compiling ($NEURORAT_JAX_CACHE)
     size = SMALL if args.small else FULL
     try:
         path = output_file(args.out)

@@ -5,15 +5,14 @@ Everything loads lazily on first use: ``import neurorat`` imports neither JAX no
 changes no process-wide setting and writes nothing. Subpackages are attributes
 (``nr.environments``, ``nr.agent``, ...), imported when first touched.
 
-JAX's persistent compilation cache is switched on by the ``neurorat`` command line, by
-:func:`enable_compilation_cache`, or at import when the environment variable
-``NEURORAT_JAX_CACHE`` names a folder.
+JAX's persistent compilation cache is switched on by the ``neurorat`` command line, or by a
+program calling :func:`enable_compilation_cache` (its folder: ``$NEURORAT_JAX_CACHE`` or
+``~/.cache/neurorat/jax``). Importing neurorat never does, whatever the environment holds.
 """
 
 from __future__ import annotations
 
 import importlib
-import os
 from importlib import metadata
 
 try:
@@ -60,7 +59,3 @@ def __getattr__(name: str):
 
 def __dir__():
     return __all__
-
-
-if os.environ.get("NEURORAT_JAX_CACHE", "").strip().lower() not in ("", "off"):
-    __getattr__("enable_compilation_cache")()

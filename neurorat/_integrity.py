@@ -25,9 +25,10 @@ import hashlib
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-import xarray as xr
+if TYPE_CHECKING:  # numpy and xarray load when a file is checked, not with the command line
+    import xarray as xr
 
 GROUP = "neurorat_checksums"
 """The NetCDF group holding the digests: one attribute per variable, and :data:`ATTRS`."""
@@ -54,6 +55,8 @@ def checksummed(dataset: xr.Dataset) -> dict:
 
 
 def _plain(value):
+    import numpy as np
+
     if isinstance(value, np.ndarray):
         return [_plain(v) for v in value.tolist()]
     if isinstance(value, list | tuple):
@@ -73,6 +76,8 @@ def _attrs_text(attrs) -> bytes:
 def digest(values, attrs) -> str:
     """The digest of a variable's decoded ``values`` (shape and contents: NaNs compare as one
     value) and its ``attrs``."""
+    import numpy as np
+
     h = hashlib.blake2b(digest_size=16)
     array = np.asarray(values)
     h.update(repr(array.shape).encode())
@@ -95,6 +100,7 @@ def seal(path) -> None:
     and that of its global attributes, into the file's group :data:`GROUP` (a group xarray
     does not open: the Dataset read back is the one written): what :func:`verify` checks."""
     import netCDF4
+    import xarray as xr
 
     digests = {}
     with xr.open_dataset(path) as ds:
@@ -194,6 +200,8 @@ def open_checked(path) -> xr.Dataset:
     naming the file and, where one is to blame, the variable (coordinates are read when the
     file is opened). With :data:`OPEN_DEADLINE` set, a file whose opening does not finish in
     time ends the process with exit status 2 and one line."""
+    import xarray as xr
+
     timer = None
     if OPEN_DEADLINE is not None:
         import threading

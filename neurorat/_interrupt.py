@@ -73,19 +73,34 @@ def _redeliver(signum) -> None:
         time.sleep(0.001)
 
 
+_depth = 0
+
+
 @contextlib.contextmanager
 def handling():
     """Within the block, SIGINT and SIGTERM raise :class:`Interrupted` and are remembered for
-    :func:`check`. Outside the main thread this changes nothing (signals go to the main thread)."""
-    global _pending
+    :func:`check`. Outside the main thread this changes nothing (signals go to the main thread).
+    Blocks nest: the command line handles signals from its start (a signal during the imports
+    of a command is remembered, not lost), and a command's own block inside it keeps what
+    arrived before it."""
+    global _pending, _depth
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    if _depth:
+        _depth += 1
+        try:
+            yield
+        finally:
+            _depth -= 1
+        return
     previous = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
     _pending = None
+    _depth = 1
     try:
         yield
     finally:
+        _depth = 0
         for s, old in previous.items():
             signal.signal(s, old)
         _pending = None

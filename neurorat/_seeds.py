@@ -19,7 +19,15 @@ import re
 MAX_SEED = 2**32 - 1
 """The largest seed: ``jax.random.PRNGKey`` keeps 32 bits of its seed."""
 
-_RANGE = re.compile(r"^\s*(\d+)\s*-\s*(\d+)\s*$")
+_RANGE = re.compile(r"^\s*([0-9]+)\s*-\s*([0-9]+)\s*$", re.ASCII)
+_DIGITS = re.compile(r"[0-9]+", re.ASCII)
+
+
+def is_digits(text: str) -> bool:
+    """Whether ``text`` is one or more ASCII digits 0-9 (``str.isdigit`` also accepts
+    superscripts such as '²' and other scripts' digits, which ``int`` then refuses or reads
+    differently)."""
+    return _DIGITS.fullmatch(text) is not None
 
 
 class SeedError(ValueError):
@@ -65,7 +73,7 @@ def parse_seeds(text: str, max_count: int | None = None) -> range | list[int]:
     if not spec:
         raise SeedError("seeds are empty: expected a count ('20'), a range ('1000-1099') or a "
                         "list ('3,5,8')")  # fmt: skip
-    if spec.isdigit():
+    if is_digits(spec):
         count = int(spec)
         if count < 1:
             raise SeedError(f"seed count must be at least 1, got {spec!r}")
@@ -80,7 +88,7 @@ def parse_seeds(text: str, max_count: int | None = None) -> range | list[int]:
     for part in parts:
         if not part:
             raise SeedError(f"empty item in seed list {text!r} (check the commas)")
-        if part.isdigit():
+        if is_digits(part):
             items = [check_seed(int(part))]
         else:
             items = _parse_range(part, text)

@@ -55,7 +55,7 @@ MAX_TERMS = 1000
 """The most terms one lesion may have (the gain table holds one entry per window of a target;
 a longer lesion is refused at once, before anything is resolved)."""
 UNITS = {"s": 1.0, "ms": 1e-3, "steps": None, "step": None}
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"  # ASCII digits only
 _TERM = re.compile(
     r"^\s*(?P<target>[^=@]+?)\s*"
     r"(?:=\s*(?P<gain>[^@]*?)\s*)?"
@@ -206,13 +206,24 @@ class Lesion:
         return not self.terms
 
 
+_NUMBER_TEXT = re.compile(rf"\s*(?:{_NUMBER}|[-+]?(?:inf|infinity|nan))\s*", re.ASCII | re.I)
+
+
+def ascii_float(text: str) -> float:
+    """``float(text)`` for a number written in ASCII (``0.5``, ``-1e3``, ``inf``); other text,
+    such as digits of other scripts that ``float`` would also read, is a ``ValueError``."""
+    if not isinstance(text, str) or _NUMBER_TEXT.fullmatch(text) is None:
+        raise ValueError(f"not a number: {text!r}")
+    return float(text)
+
+
 def _split_terms(spec: str) -> list[str]:
     """Split at '+', except a '+' that is a sign inside a number (``=+0.5``, ``1e+3``)."""
     parts, current = [], ""
     for i, ch in enumerate(spec):
         prev = spec[i - 1] if i else ""
         before = spec[i - 2] if i > 1 else ""
-        exponent = prev in "eE" and (before.isdigit() or before == ".")
+        exponent = prev in "eE" and (before in "0123456789." and before != "")
         if ch == "+" and prev not in "=@:" and not exponent and current.strip():
             parts.append(current)
             current = ""
@@ -236,7 +247,7 @@ def _parse_term(part: str, spec: str) -> LesionTerm:
     value = None
     if match["gain"] is not None:
         try:
-            value = float(match["gain"])
+            value = ascii_float(match["gain"])
         except ValueError:
             raise LesionError(
                 f"gain {match['gain']!r} in lesion term {part!r} is not a number "

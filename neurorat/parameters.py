@@ -126,6 +126,9 @@ class ParameterSpec:
         """The value written as ``text`` (a command line's ``--set path=text``), checked:
         a number, an integer, ``true``/``false``, text, or comma-separated numbers for an
         array (in row order: ``motor.restless_turn=0.4,-0.2``)."""
+        from neurorat._seeds import is_digits
+        from neurorat.lesion import ascii_float
+
         name = self.name if name is None else name
         text = text.strip()
         try:
@@ -136,13 +139,15 @@ class ParameterSpec:
             elif self.kind == "str":
                 value = text
             elif self.kind == "array":
-                value = np.array([float(x) for x in text.split(",")], np.float32)
+                value = np.array([ascii_float(x) for x in text.split(",")], np.float32)
                 if self.shape is not None and value.size == math.prod(self.shape):
                     value = value.reshape(self.shape)
             elif self.kind == "int":
+                if not is_digits(text.lstrip("+-")):
+                    raise ValueError(text)
                 value = int(text)
             else:
-                value = float(text)
+                value = ascii_float(text)
         except (KeyError, ValueError):
             expected = {
                 "bool": "true or false",

@@ -8,6 +8,7 @@ and attrs carrying ``dt``, parameters and provenance. ``save`` writes NetCDF ato
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -65,8 +66,9 @@ def load(path: str | os.PathLike) -> xr.Dataset:
 
 
 def json_attr(value) -> str:
-    """Encode a nested structure for a NetCDF attribute (attrs must be flat)."""
-    return json.dumps(value, default=_to_builtin, sort_keys=True)
+    """Encode a nested structure for a NetCDF attribute (attrs must be flat), as strict JSON:
+    a NaN or an infinity is ``null``."""
+    return json.dumps(strict_json(value), sort_keys=True, allow_nan=False)
 
 
 def _to_builtin(value):
@@ -77,8 +79,27 @@ def _to_builtin(value):
     return str(value)
 
 
+def strict_json(value):
+    """``value`` with NumPy values made plain and every non-finite float (NaN, infinities,
+    which JSON does not have) made ``None``, so that ``json.dumps(..., allow_nan=False)``
+    writes standard JSON (``null``)."""
+    if isinstance(value, dict):
+        return {k if isinstance(k, str) else str(k): strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    if isinstance(value, np.generic | np.ndarray):
+        return strict_json(_to_builtin(value))
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, str | int | float | bool):
+        return value
+    return str(value)
+
+
 def write_json(value, path: str | os.PathLike) -> Path:
-    """Write ``value`` as indented JSON atomically (temp file, then rename)."""
+    """Write ``value`` as indented, standard JSON atomically (temp file, then rename): a NaN
+    (a measure with nothing to measure, such as a fraction of no trials) is ``null``."""
+    text = json.dumps(strict_json(value), indent=2, allow_nan=False)
     with atomic_path(path) as tmp, open(tmp, "w") as handle:
-        json.dump(value, handle, indent=2, default=_to_builtin)
+        handle.write(text)
     return Path(path)

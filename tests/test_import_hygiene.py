@@ -60,8 +60,34 @@ def test_subpackages_load_lazily_and_names_stay_functions(tmp_path):
     assert "Failed to import warp" not in result.stdout
 
 
-def test_cache_variable_switches_the_cache_on(tmp_path):
+def test_cache_variable_is_not_read_at_import(tmp_path):
+    """Importing neurorat never touches the cache, even with NEURORAT_JAX_CACHE set (a bad
+    value must not break ``import neurorat``); a program switches it on explicitly."""
     cache = tmp_path / "cache"
     found, _, _ = _probe(tmp_path, NEURORAT_JAX_CACHE=str(cache))
-    assert found["cache_dir"] == str(cache)
-    assert cache.is_dir()
+    assert not found["jax"] and found["env_changed"] == []
+    assert found["cache_dir"] in (None, "") and not cache.exists()
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    for i, bad in enumerate((a_file, a_file / "sub", "/proc/neurorat-x")):
+        where = tmp_path / f"probe{i}"
+        where.mkdir()
+        found, _, _ = _probe(where, NEURORAT_JAX_CACHE=str(bad))
+        assert not found["jax"] and found["cache_dir"] in (None, "")
+
+
+def test_enable_compilation_cache_reads_the_variable(tmp_path, monkeypatch):
+    import jax
+
+    from neurorat import _jax_setup
+
+    before = jax.config.jax_compilation_cache_dir
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("NEURORAT_JAX_CACHE", str(cache))
+    try:
+        assert _jax_setup.enable_compilation_cache() == cache
+        programs = cache / f"xla-{_jax_setup.machine()}"
+        assert jax.config.jax_compilation_cache_dir == str(programs) and programs.is_dir()
+        assert _jax_setup.exported_folder() == cache / "exported"
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)

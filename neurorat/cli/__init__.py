@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 
 import click
 
-# XLA logs a spurious C++ error for every program loaded from the compilation cache on some CPUs
-# (see neurorat._jax_setup). The command line owns its process: quiet XLA's C++ log before any
-# command imports JAX, unless the user chose a level.
-os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+OPEN_DEADLINE = 60.0
+"""Seconds the command line gives one NetCDF file to open before it refuses it as damaged
+(:data:`neurorat._integrity.OPEN_DEADLINE`)."""
 
 COMMANDS = {
     "selection": ("neurorat.cli.selection", "selection"),
@@ -31,7 +31,27 @@ COMMANDS = {
 
 
 class LazyGroup(click.Group):
-    """A click group whose commands are imported on first use."""
+    """A click group whose commands are imported on first use.
+
+    Run as the command line (:meth:`main`), it owns its process: before any command imports
+    JAX it quiets XLA's C++ log (``TF_CPP_MIN_LOG_LEVEL=3`` unless the user chose a level: XLA
+    logs a warning for every program loaded from the compilation cache, and on some CPUs a
+    "could lead to SIGILL" error; see :mod:`neurorat._jax_setup`), and it handles SIGINT and
+    SIGTERM from the start (:func:`neurorat._interrupt.handling`), so a signal during a
+    command's imports is one ``interrupted:`` line and exit status 130 or 143. Importing
+    :mod:`neurorat.cli` changes nothing.
+    """
+
+    def main(self, *args, **kwargs):
+        if "jax" not in sys.modules:  # too late once JAX is loaded: its C++ log is set up
+            os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+        from neurorat import _integrity
+
+        _integrity.give_up_opening_after(OPEN_DEADLINE)
+        try:
+            return super().main(*args, **kwargs)
+        finally:
+            _integrity.give_up_opening_after(None)
 
     def list_commands(self, ctx):
         return [name for name in COMMANDS if self._available(name)]
@@ -56,13 +76,14 @@ class LazyGroup(click.Group):
             ctx.fail(unknown_name_message("command", args[0], self.list_commands(ctx)))
 
     def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except KeyboardInterrupt as error:  # a command without its own handling, or its imports
-            from neurorat._interrupt import exit_code
+        from neurorat import _interrupt
 
+        try:
+            with _interrupt.handling():
+                return super().invoke(ctx)
+        except KeyboardInterrupt as error:  # a command without its own handling, or its imports
             click.echo("\ninterrupted: no file was left half-written", err=True)
-            ctx.exit(exit_code(error))
+            ctx.exit(_interrupt.exit_code(error))
 
     @staticmethod
     def _available(name):

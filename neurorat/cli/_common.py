@@ -109,10 +109,16 @@ def kept_files(out, written) -> str:
 
 
 def jax_setup() -> None:
-    """Switch on JAX's persistent compilation cache (a second run skips most compiling)."""
-    from neurorat._jax_setup import enable_compilation_cache
+    """Switch on JAX's persistent compilation cache (a second run skips most compiling); call
+    it before the command writes anything. A ``NEURORAT_JAX_CACHE`` that cannot be used (a
+    file, a path under a file, a folder that cannot be made) is a usage error (exit 2); an
+    unusable default folder only costs time (a warning)."""
+    from neurorat._jax_setup import CacheError, chosen, enable_compilation_cache
 
     try:
         enable_compilation_cache()
-    except OSError as error:  # an unwritable cache folder only costs time
+    except CacheError as error:
+        if chosen():
+            raise click.UsageError(f"{error} (set NEURORAT_JAX_CACHE to a folder, or to "
+                                   "'off')") from None  # fmt: skip
         click.echo(f"warning: no JAX compilation cache: {error}", err=True)

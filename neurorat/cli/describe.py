@@ -15,7 +15,7 @@ import click
 
 from neurorat.circuits.basal_ganglia import VARIANTS
 from neurorat.cli._common import parse_lesions
-from neurorat.cli._output import check_output_file
+from neurorat.cli._output import OutputPath, check_output_file
 from neurorat.cli.selection import neuron_options, spiking_options
 
 CIRCUITS = ("rat", "basal-ganglia")
@@ -67,7 +67,7 @@ def build_circuit(name: str, variant: str = "gpr2001", channels: int = 6, **neur
 )
 @click.option(
     "--out",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=OutputPath(dir_okay=False, path_type=Path),
     default=None,
     help="write the diagram to this image file (.png, .svg or .pdf, by extension)",
 )
@@ -103,10 +103,13 @@ def describe(ctx, circuit_name, variant, channels, lesions, out, fmt, neurons,
         raise click.UsageError("--neurons lif is for --circuit basal-ganglia (no spiking rat yet)")
     if fmt == "nir" and not spiking:
         raise click.UsageError("--format nir writes spiking circuits: add --neurons lif")
-    circuit = build_circuit(circuit_name, variant, channels, **spiking)
-    lesion = parse_lesions(lesions, circuit)
     if out is not None:
         out = check_output_file(out, (suffix,) if suffix else FORMATS)
+    if fmt == "nir":  # sized from the rate form before the pools are built
+        _check_nir_size(build_circuit(circuit_name, variant, channels), channels,
+                        spiking["neurons_per_channel"])  # fmt: skip
+    circuit = build_circuit(circuit_name, variant, channels, **spiking)
+    lesion = parse_lesions(lesions, circuit)
     if fmt == "neuroml":  # refuses what NeuroML cannot hold before printing anything
         _export_neuroml(circuit, lesion, out)
     if fmt == "nir":
@@ -128,6 +131,23 @@ def describe(ctx, circuit_name, variant, channels, lesions, out, fmt, neurons,
     finally:
         plt.close(fig)
     click.echo(f"diagram written to {out}")
+
+
+def _check_nir_size(rate_circuit, channels: int, neurons: int) -> None:
+    """Refuse (exit 2) a NIR export that would not fit in the memory available."""
+    try:
+        from neurorat.exchange.nir import graph_bytes
+    except ImportError as error:
+        raise click.UsageError(f"NIR export needs the exchange extra: {error}") from None
+    from neurorat.studies.core import _size, available_memory
+
+    needed, available = graph_bytes(rate_circuit, neurons), available_memory()
+    if available is not None and needed > available:
+        raise click.UsageError(
+            f"refusing the NIR export: {channels} channels x {neurons} neurons per channel "
+            f"need about {_size(needed)} of memory for the graph's dense weight matrices "
+            f"(available: {_size(available)}); use fewer channels or --neurons-per-channel"
+        )
 
 
 def _export_neuroml(circuit, lesion, out: Path) -> None:

@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 
 from neurorat.cli._common import SEED, interruptible, kept_files
-from neurorat.cli._output import check_output_file, prepare_output
+from neurorat.cli._output import OutputPath, check_output_file, prepare_output
 
 FORMATS = ("nwb",)
 """The formats ``--format`` may name."""
@@ -25,7 +25,7 @@ FORMATS = ("nwb",)
 @click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--format", "fmt", default="nwb", show_default=True, metavar="FORMAT",
               help="Format to write: nwb (Neurodata Without Borders 2, one file per run).")  # fmt: skip
-@click.option("--out", type=click.Path(path_type=Path), required=True,
+@click.option("--out", type=OutputPath(path_type=Path), required=True,
               help="A .nwb file (a recording of one run), or a folder for one file per run.")  # fmt: skip
 @click.option("--condition", default=None, help="Export only this condition of a study.")
 @click.option("--seed", default=None, type=SEED, help="Export only this seed of a study.")

@@ -17,6 +17,7 @@ from pathlib import Path
 import click
 
 from neurorat._atomic import atomic_path
+from neurorat.cli._output import OutputPath
 from neurorat.constants import DEFAULT_PHYSICS, PHYSICS, STAGES
 
 KEY_PANELS_PER_ROW = 3
@@ -81,7 +82,7 @@ def _parse_seeds(ctx, param, value):
     help="Also keep every run's recording in study.nc (about 11 MB per plus-maze run).",
 )
 @click.option(
-    "--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="Output folder."
+    "--out", type=OutputPath(file_okay=False, path_type=Path), required=True, help="Output folder."
 )
 @click.option(
     "--scheduler",
@@ -179,10 +180,14 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
     the command whose results ``out`` holds (``neurorat replicate`` runs its study here too);
     ``brain``: the plus-maze study's brain options (``{"neurons": "lif"}``)."""
     from neurorat.cli._common import jax_setup
-    from neurorat.cli._output import MANIFEST, prepare_output
+    from neurorat.cli._output import MANIFEST, hold_output, prepare_output
     from neurorat.lesion import LesionError
     from neurorat.studies import StudyError, plan_study, run_study
 
+    existed = out.exists()
+    jax_setup()  # a bad NEURORAT_JAX_CACHE is refused before anything is written
+    # one writer per study folder, from reading its manifest to writing study.nc
+    hold_output(out, f"'neurorat {command}' study")
     options = None
     if steps_per_stage is not None:
         if protocol == "selection":
@@ -209,7 +214,6 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         except StudyError as error:
             raise click.BadParameter(str(error), ctx=ctx, param_hint="'--scheduler'") from None
         ctx.call_on_close(client.close)
-    existed = out.exists()
     prepare_output(out, command, {
         "protocol": protocol, "conditions": list(conditions), "seeds": seeds_text(plan.seeds),
         "physics": physics, "batch_size": batch_size, "record": record,
@@ -229,7 +233,6 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
                 out.rmdir()
         raise click.UsageError(plan.refusal(problems), ctx=ctx)
     click.echo(plan.describe())
-    jax_setup()
     try:
         return run_study(plan, progress=not quiet, scheduler=client), plan
     except StudyError as error:

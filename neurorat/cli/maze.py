@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from neurorat.cli._common import SEED, jax_setup
-from neurorat.cli._output import prepare_output
+from neurorat.cli._output import OutputPath, prepare_output
 from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
 
 
@@ -16,7 +16,7 @@ from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
     "--out",
     "out_dir",
     required=True,
-    type=click.Path(file_okay=False, path_type=Path),
+    type=OutputPath(file_okay=False, path_type=Path),
     help="Folder to write maze.png into (created if missing; a folder holding another "
     "command's results is refused).",
 )
@@ -38,8 +38,8 @@ from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
 @click.pass_context
 def maze(ctx, out_dir: Path, physics: str, steps: int, seed: int) -> None:
     """Draw the maze geometry and a scripted rat visiting each arm (DIR/maze.png)."""
-    prepare_output(out_dir, "maze", ctx.params)
     jax_setup()
+    prepare_output(out_dir, "maze", ctx.params)
     import jax
     import matplotlib
 

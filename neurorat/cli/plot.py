@@ -36,7 +36,7 @@ import click
 
 from neurorat._atomic import atomic_path
 from neurorat.cli._common import Finite
-from neurorat.cli._output import check_output_file
+from neurorat.cli._output import OutputPath, check_output_file
 
 FORMATS = (".png", ".svg", ".pdf")
 KINDS = ("rate-maps", "heatmap", "raster", "peth", "selection")
@@ -80,7 +80,7 @@ SPIKE_BIN = 0.02
 @click.option("--seed", default=None, type=int, help="Seed of a study recording.")
 @click.option(
     "--out",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=OutputPath(dir_okay=False, path_type=Path),
     required=True,
     help="Image file to write (.png, .svg or .pdf, by extension).",
 )

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import click
 
+from neurorat.cli._output import OutputPath
 from neurorat.cli.lesion import MAX_HOURS, _parse_seeds
 from neurorat.constants import DEFAULT_PHYSICS, PHYSICS
 
@@ -40,7 +41,7 @@ DEFAULT_OUT = "out/replication-{physics}"
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=OutputPath(file_okay=False, path_type=Path),
     default=None,
     help="Output folder [default: out/replication-PHYSICS].",
 )

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from neurorat.cli._common import SEED, interruptible, jax_setup, kept_files, parse_lesions
-from neurorat.cli._output import prepare_output
+from neurorat.cli._output import OutputPath, prepare_output
 from neurorat.constants import DEFAULT_PHYSICS, PHYSICS, PRETRAINING, RECALL
 
 PROTOCOLS = ("plus-maze", "plus_maze")
@@ -48,7 +48,7 @@ PROTOCOLS = ("plus-maze", "plus_maze")
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=OutputPath(file_okay=False, path_type=Path),
     required=True,
     help="Folder to write recording.nc, metrics.json and the figures into (created if "
     "missing; a folder holding another command's results is refused).",
@@ -73,8 +73,8 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
             protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
         parameters = _parameters(settings)
         lesion = _lesion(lesions, parameters, protocol_.total)
-        prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         jax_setup()
+        prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
         from neurorat.experiments.plus_maze_plots import save_figures
         from neurorat.recording import write_json

@@ -24,7 +24,7 @@ from neurorat.circuits.spiking_basal_ganglia import (
     SPIKING_DT,
 )
 from neurorat.cli._common import SEED, Finite, interruptible, jax_setup, kept_files, parse_lesions
-from neurorat.cli._output import prepare_output
+from neurorat.cli._output import OutputPath, prepare_output
 
 MAX_DT = 0.01
 """The largest time step (s): a quarter of the units' 40 ms time constant."""
@@ -96,7 +96,7 @@ def _common(function):
         click.option(
             "--out",
             required=True,
-            type=click.Path(file_okay=False, path_type=Path),
+            type=OutputPath(file_okay=False, path_type=Path),
             help="output folder (created if missing; a folder holding another command's "
             "results is refused)",
         ),
@@ -224,8 +224,8 @@ def selection(ctx, variant, channels, dopamine, lesions, dt, out, neurons, neuro
 
                 message = unknown_name_message("population", name, circuit.populations)
                 raise click.BadParameter(message, param_hint="'--spikes'")
-        prepare_output(out, "selection", dict(_options(ctx, lesion), dt=dt))
         jax_setup()
+        prepare_output(out, "selection", dict(_options(ctx, lesion), dt=dt))
         import matplotlib
 
         matplotlib.use("Agg")
@@ -304,8 +304,8 @@ def selection_sweep(ctx, variant, channels, dopamine, lesions, dt, out, step, du
         circuit, lesion = _circuit_and_lesion(ctx, variant, channels, dopamine, lesions, dt,
                                               steps, "each run of the sweep",
                                               **spiking)  # fmt: skip
-        prepare_output(out, "selection-sweep", dict(_options(ctx, lesion), dt=dt))
         jax_setup()
+        prepare_output(out, "selection-sweep", dict(_options(ctx, lesion), dt=dt))
         import matplotlib
 
         matplotlib.use("Agg")

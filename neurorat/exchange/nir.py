@@ -134,6 +134,28 @@ def nir_graph(circuit, *, lesion=None):
     return nir.NIRGraph(nodes=nodes, edges=edges, metadata=metadata)
 
 
+def graph_bytes(circuit, neurons: int) -> int:
+    """Memory the NIR graph of ``circuit`` takes when each of its units is a pool of
+    ``neurons`` LIF neurons (``circuit`` may be the rate form: only its sizes and projections
+    are read): every projection's dense ``(target neurons, source neurons)`` float32 matrix
+    (twice: the matrix and the product it is made of) and each pool's decoders. Computed from
+    the sizes alone, before anything is built, so that an export that cannot fit is refused
+    at once."""
+    from neurorat.circuits import as_description
+
+    d = as_description(circuit)
+
+    def size(name):  # neurons of a population, entries of an input
+        return d.inputs[name].size if name in d.inputs else d.populations[name].n * neurons
+
+    total = 0
+    for p in d.projection_specs:
+        total += 2 * 4 * size(p.target) * size(p.source)
+    for spec in d.populations.values():
+        total += 4 * spec.n * spec.n * neurons  # the decoder matrix (n, n * neurons)
+    return total
+
+
 def neuron_weights(circuit, projection: str, *, lesion=None) -> np.ndarray:
     """The neuron-level weight matrix of ``projection`` in a spiking circuit, as written to
     NIR: ``(target neurons, source neurons)`` (``(target neurons, input size)`` from an input),

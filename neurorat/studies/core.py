@@ -503,7 +503,8 @@ def run_study(plan: StudyPlan, *, progress: bool = True, scheduler=None) -> xr.D
 
         client, owned = distributed.connect(scheduler)
     try:
-        return _run(plan, progress, client)
+        with store.writing(plan.out):  # one writer per folder (a second is refused at once)
+            return _run(plan, progress, client)
     finally:
         if owned:
             client.close()
@@ -518,7 +519,7 @@ def _run(plan: StudyPlan, progress: bool, client) -> xr.Dataset:
     memory = {}
     if plan.out is not None:
         store.remove_stale_temporaries(plan.out)
-        store.write_manifest(plan.out, plan.manifest)
+        store.write_manifest(plan.out, store.current_manifest(plan.out, plan.manifest))
     bar = None
     if progress and plan.n_todo:
         from tqdm.auto import tqdm

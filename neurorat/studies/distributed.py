@@ -121,6 +121,7 @@ def worker_protocol(spec: dict):
     with _lock:
         protocol = _protocols.get(key)
         if protocol is None:
+            _worker_cache()
             protocol = make_protocol(spec["protocol"], spec["physics"], spec["options"])
             built, sent = store._normal(protocol.parameters()), store._normal(spec["parameters"])
             if built != sent:
@@ -135,6 +136,19 @@ def worker_protocol(spec: dict):
         else:
             _protocols.move_to_end(key)
     return protocol
+
+
+def _worker_cache() -> None:
+    """On a worker whose environment names a cache folder (``NEURORAT_JAX_CACHE``), switch
+    JAX's persistent cache on before the first compile (importing neurorat never does); an
+    unusable folder only costs time."""
+    from neurorat._jax_setup import CacheError, chosen, enable_compilation_cache
+
+    if chosen():
+        try:
+            enable_compilation_cache()
+        except CacheError:
+            pass
 
 
 def run_batch_task(spec: dict, pairs: list):

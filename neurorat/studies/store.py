@@ -279,6 +279,38 @@ def merge_manifest(existing: dict | None, new: dict, out: Path) -> dict:
     return {**existing, "conditions": conditions, "seeds": encode_seeds(seeds)}
 
 
+def writing(out):
+    """The lock of the study folder ``out`` for the block (:func:`neurorat._lock.folder_lock`;
+    a no-op without ``out``): a second writer is refused at once with :class:`StudyError`
+    naming the process that holds it."""
+    import contextlib
+
+    from neurorat._lock import FolderBusy, folder_lock
+
+    if out is None:
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def held():
+        try:
+            lock = folder_lock(out, "study")
+            lock.__enter__()
+        except FolderBusy as error:
+            raise StudyError(str(error)) from None
+        try:
+            yield
+        finally:
+            lock.__exit__(None, None, None)
+
+    return held()
+
+
+def current_manifest(out: Path, planned: dict) -> dict:
+    """``planned`` (a plan's manifest) merged with the manifest in ``out`` as it is now, read
+    under the folder's lock: entries another study added since the plan was made are kept."""
+    return merge_manifest(read_manifest(out), planned, out)
+
+
 def write_manifest(out: Path, manifest: dict) -> Path:
     """Write the manifest atomically."""
     return write_json(manifest, Path(out) / MANIFEST)
