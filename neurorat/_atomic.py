@@ -26,3 +26,29 @@ def atomic_path(path: str | os.PathLike):
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+SPOOL = ".chunks-"
+"""What the name of a temporary folder of chunks holds (``.recording.nc.chunks-XXXX``: a run
+streamed to disk, :meth:`neurorat.experiments.plus_maze.PlusMazeExperiment.run`)."""
+
+
+def remove_leftovers(folder) -> list[Path]:
+    """Remove what killed writers left in ``folder``: temporary files of :func:`atomic_path`
+    (``.<name>.XXXXXXXX.tmp``) and temporary folders of chunks (``.<name>.chunks-XXXX``).
+    Call it only while holding the folder's lock (:mod:`neurorat._lock`): then no writer is
+    using them. Returns what was removed."""
+    import shutil
+
+    folder = Path(folder)
+    removed = []
+    if not folder.is_dir():
+        return removed
+    for path in folder.glob(".*"):
+        if path.is_file() and path.name.endswith(".tmp"):
+            path.unlink(missing_ok=True)
+            removed.append(path)
+        elif path.is_dir() and SPOOL in path.name and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed

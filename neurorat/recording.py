@@ -35,9 +35,35 @@ def save(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
     crash never leaves a half-written file under ``path``. Every variable carries checksums
     (:mod:`neurorat._integrity`), so a damaged file is refused when read (:func:`load`)."""
     with atomic_path(path) as tmp:
-        dataset.to_netcdf(tmp, encoding=checksummed(dataset))
-        seal(tmp)
+        try:
+            dataset.to_netcdf(tmp, encoding=checksummed(dataset))
+            seal(tmp)
+        except RuntimeError as error:  # HDF5 says "HDF error" for a full disk or a size limit
+            raise _write_error(tmp, path, error) from None
     return Path(path)
+
+
+def _write_error(tmp: Path, path, error: RuntimeError) -> BaseException:
+    """The ``OSError`` behind a failed NetCDF write (a file-size limit, a full disk), or
+    ``error`` itself when neither explains it."""
+    import errno
+    import resource
+    import shutil
+
+    try:
+        size = os.path.getsize(tmp)
+    except OSError:
+        size = 0
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit != resource.RLIM_INFINITY and size + 2**20 >= limit:
+        return OSError(errno.EFBIG, "File too large", os.fspath(path))
+    try:
+        free = shutil.disk_usage(Path(tmp).parent).free
+    except OSError:
+        free = None
+    if free is not None and free < 2**24:
+        return OSError(errno.ENOSPC, "No space left on device", os.fspath(path))
+    return error
 
 
 NETCDF_SIGNATURES = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")

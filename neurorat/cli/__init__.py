@@ -7,11 +7,20 @@ command is a usage error naming the nearest one; Ctrl-C is one line and exit sta
 
 from __future__ import annotations
 
+import errno
 import importlib
 import os
 import sys
 
 import click
+
+WRITE_ERRORS = {
+    errno.EFBIG: "a file-size limit: see 'ulimit -f'",
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "a disk quota is reached",
+    errno.EROFS: "the file system is read-only",
+}
+"""Errors of writing that end a command with one line (exit status 1), not a traceback."""
 
 OPEN_DEADLINE = 60.0
 """Seconds the command line gives one NetCDF file to open before it refuses it as damaged
@@ -84,6 +93,14 @@ class LazyGroup(click.Group):
         except KeyboardInterrupt as error:  # a command without its own handling, or its imports
             click.echo("\ninterrupted: no file was left half-written", err=True)
             ctx.exit(_interrupt.exit_code(error))
+        except OSError as error:
+            if error.errno not in WRITE_ERRORS:
+                raise
+            where = f" {error.filename}" if error.filename else ""
+            raise click.ClickException(
+                f"cannot write{where}: {error.strerror or error} ({WRITE_ERRORS[error.errno]}); "
+                "what was written completely is kept, nothing half-written"
+            ) from None
 
     @staticmethod
     def _available(name):

@@ -24,15 +24,19 @@ MANIFEST = "neurorat.json"
 FORMAT = "neurorat-output/1"
 
 PRODUCTS = {
-    "run": ("recording.nc", "metrics.json", "place_map.png", "selection.png"),
+    "run": ("recording.nc", "metrics.json", "place_map.png", "selection.png",
+            "trajectory_pretraining.png", "trajectory_training.png", "trajectory_recall.png"),
     "selection": ("selection.nc", "selection.png"),
     "selection-sweep": ("sweep.nc", "sweep.png"),
     "maze": ("maze.png",),
-    "lesion": ("manifest.json", "study.nc", "summary.csv", "study.png", "batches"),
+    "lesion": ("manifest.json", "study.nc", "summary.csv", "study.png", "firing_rates.md",
+               "batches"),
     "replicate": ("manifest.json", "study.nc", "replication.md", "replication.json", "batches"),
     "export": (),  # <stem>_<condition>_seed<seed>.nwb: known by its neurorat.json only
-}
+}  # fmt: skip
 """The files (or folders) each folder-writing command leaves in its ``--out``."""
+FOLDERS = ("batches",)
+"""The products that are folders (the others are files)."""
 
 
 class OutputPath(click.Path):
@@ -141,6 +145,17 @@ def prepare_output(out, command: str, options: dict | None = None, *, param_hint
     out = Path(out)
     hold_output(out, f"'neurorat {command}' results", param_hint=param_hint)
     _make_writable_folder(out, param_hint)
+    from neurorat._atomic import remove_leftovers
+
+    locked = click.get_current_context(silent=True) is not None  # else no lock is held
+    removed = remove_leftovers(out) if locked and out.is_dir() else []
+    if removed:
+        click.echo(
+            f"note: removed what an interrupted command left in {out}: "
+            + ", ".join(p.name for p in removed),
+            err=True,
+        )
+    _check_products(out, command, param_hint)
     owner = _owner(out)
     if owner is not None and owner != command:
         raise click.BadParameter(
@@ -211,6 +226,21 @@ def _check_not_another_commands(path: Path, param_hint) -> None:
             "overwrite it. Write the file somewhere else.",
             param_hint=param_hint,
         )
+
+
+def _check_products(out: Path, command: str, param_hint) -> None:
+    """Refuse, before any work, a folder where one of ``command``'s files is a folder (or its
+    folder of batches a file): writing it at the end would fail after all the work."""
+    for name in (*PRODUCTS[command], MANIFEST):
+        path = out / name
+        wrong = path.exists() and (path.is_dir() != (name in FOLDERS))
+        if wrong:
+            kind = "a file" if name in FOLDERS else "a folder"
+            raise click.BadParameter(
+                f"{path} is {kind}, where 'neurorat {command}' writes "
+                f"{'its batches' if name in FOLDERS else 'a file'}; move it away first",
+                param_hint=param_hint,
+            )
 
 
 def _check_folder_path(folder: Path, param_hint) -> Path:

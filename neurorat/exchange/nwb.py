@@ -155,9 +155,17 @@ def _label(ds, dim, i):
     return int(i)
 
 
+NAME_BYTES = 200
+"""The longest file name :func:`file_names` makes (bytes, ``.nwb`` included): file systems
+allow 255, and each file is first written under a temporary name 14 bytes longer."""
+
+
 def file_names(run_list: list[dict], stem: str) -> list[str]:
     """``<stem>_<condition>_seed<seed>.nwb`` for each run (``<condition>`` is the lesion of a
-    single-condition recording; a batch dim adds ``_<dim><i>``), made safe and unique."""
+    single-condition recording; a batch dim adds ``_<dim><i>``), made safe (letters, digits and
+    ``.=+-``), short (a part too long is cut and given a digest of its whole text, so that
+    names stay distinct; at most :data:`NAME_BYTES` bytes) and unique (ignoring case: a
+    repeated name gets ``-<i>``). Every name is made before any file is written."""
     names = []
     for run in run_list:
         labels = run["labels"]
@@ -165,15 +173,50 @@ def file_names(run_list: list[dict], stem: str) -> list[str]:
         if run["seed"] is not None:
             parts.append(f"seed{run['seed']}")
         parts += [f"{d}{v}" for d, v in labels.items() if d not in ("condition", "seed")]
-        names.append("_".join(_safe(p) for p in parts))
-    unique = []
+        names.append(_short("_".join(_safe(p) for p in parts), NAME_BYTES - len(".nwb")))
+    unique, taken = [], set()
     for i, name in enumerate(names):
-        unique.append(name if names.count(name) == 1 else f"{name}-{i}")
+        candidate = name
+        if names.count(name) > 1 or candidate.lower() in taken:
+            candidate = _short(f"{name}-{i}", NAME_BYTES - len(".nwb"), keep_end=len(f"-{i}"))
+        while candidate.lower() in taken:  # pragma: no cover - a digest collision
+            candidate = _short(f"{candidate}-{i}", NAME_BYTES - len(".nwb"))
+        taken.add(candidate.lower())
+        unique.append(candidate)
     return [name + ".nwb" for name in unique]
+
+
+def _short(name: str, most: int, keep_end: int = 0) -> str:
+    """``name`` if it has at most ``most`` characters, else its start, a digest of the whole
+    and its last ``keep_end`` characters (safe names are ASCII: characters are bytes)."""
+    if len(name) <= most:
+        return name
+    import hashlib
+
+    digest = hashlib.blake2b(name.encode(), digest_size=5).hexdigest()
+    end = name[len(name) - keep_end :] if keep_end else ""
+    return name[: most - len(digest) - 2 - len(end)] + "--" + digest + end
 
 
 def _safe(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9.=+-]+", "-", str(text)).strip("-.") or "run"
+
+
+def check_paths(plan) -> None:
+    """Refuse (:class:`ExportError`) a plan whose paths the file system would not take (a name
+    over 255 bytes with its temporary suffix, a path over the limit) or that names one file
+    twice, before any file is written."""
+    seen = set()
+    for _, path in plan:
+        path = Path(path)
+        key = str(path.absolute()).lower()
+        if key in seen:
+            raise ExportError(f"two runs would be written to {path}")
+        seen.add(key)
+        if len(os.fsencode(path.name)) + 14 > 255:
+            raise ExportError(f"the file name {path.name!r} is too long (over 241 bytes)")
+        if len(os.fsencode(str(path.absolute()))) >= 4096:
+            raise ExportError(f"the path {str(path)[:60]}... is too long (4096 bytes or more)")
 
 
 # ------------------------------------------------------------------------------ one file
@@ -481,7 +524,9 @@ def plan_nwb(
             "folder (a new folder's name without an extension) for one file per run"
         )
     if out.suffix.lower() != ".nwb":
-        return list(zip(run_list, [out / n for n in file_names(run_list, stem)], strict=True))
+        plan = list(zip(run_list, [out / n for n in file_names(run_list, stem)], strict=True))
+        check_paths(plan)
+        return plan
     if len(run_list) != 1:
         raise ExportError(
             f"the recording holds {len(run_list)} runs ({_describe_runs(run_list)}); give a "

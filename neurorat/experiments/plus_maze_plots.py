@@ -72,22 +72,25 @@ def plot_brain_selection(ds: xr.Dataset, axes=None):
 
 
 def save_figures(ds: xr.Dataset, maze, out) -> list:
-    """Write ``place_map.png``, ``trajectory_<stage>.png`` and ``selection.png`` into ``out``."""
+    """Write ``place_map.png``, ``trajectory_<stage>.png`` and ``selection.png`` into ``out``,
+    each atomically (a failed write leaves no half-written figure)."""
     from pathlib import Path
+
+    from neurorat._atomic import atomic_path
 
     out = Path(out)
     written = []
-    fig, _ = plot_place_map(ds, maze)
-    written.append(out / "place_map.png")
-    fig.savefig(written[-1], dpi=110)
-    plt.close(fig)
+
+    def save(fig, name):
+        try:
+            with atomic_path(out / name) as tmp:
+                fig.savefig(tmp, format="png", dpi=110)
+        finally:
+            plt.close(fig)
+        written.append(out / name)
+
+    save(plot_place_map(ds, maze)[0], "place_map.png")
     for stage in STAGES:
-        fig, _ = plot_trajectory(ds, maze, stage)
-        written.append(out / f"trajectory_{stage}.png")
-        fig.savefig(written[-1], dpi=110)
-        plt.close(fig)
-    fig, _ = plot_brain_selection(ds)
-    written.append(out / "selection.png")
-    fig.savefig(written[-1], dpi=110)
-    plt.close(fig)
+        save(plot_trajectory(ds, maze, stage)[0], f"trajectory_{stage}.png")
+    save(plot_brain_selection(ds)[0], "selection.png")
     return written

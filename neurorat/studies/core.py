@@ -400,6 +400,7 @@ def plan_study(
         out = Path(out)
         if out.exists() and not out.is_dir():
             raise StudyError(f"--out {out} is a file, not a folder")
+        store.check_outputs(out)
         existing = store.read_manifest(out) if out.is_dir() else None
     if seeds is None and existing is not None:
         seed_list = store.decode_seeds(existing.get("seeds"), out / store.MANIFEST)

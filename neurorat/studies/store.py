@@ -197,6 +197,9 @@ def read_manifest(out: Path) -> dict | None:
             f"{path} is not a neurorat study manifest (format {found!r}, "
             f"expected {FORMAT!r}); use a new output folder"
         )
+    from neurorat.studies.schema import validate_manifest
+
+    validate_manifest(manifest, path, keys=manifest["format"] == FORMAT)
     if manifest["format"] in LEGACY_FORMATS:
         manifest = _upgrade_manifest(manifest, path)
     return manifest
@@ -399,6 +402,20 @@ def done_keys(out: Path) -> set:
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
                              "runs") from None  # fmt: skip
     return keys
+
+
+def check_outputs(out: Path) -> None:
+    """Refuse (:class:`StudyError`), before any work, a study folder where ``study.nc`` or the
+    manifest is a folder, or ``batches`` a file: writing them would fail after the work."""
+    out = Path(out)
+    for name, folder in ((RESULT, False), (MANIFEST, False), (BATCHES, True)):
+        path = out / name
+        if path.exists() and path.is_dir() != folder:
+            kind = "a file" if folder else "a folder"
+            raise StudyError(
+                f"{path} is {kind}, where the study writes {'its batches' if folder else 'a file'}"
+                "; move it away first"
+            )
 
 
 def result_path(out: Path) -> Path:
