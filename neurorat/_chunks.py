@@ -24,13 +24,16 @@ def scan_in_chunks(
     desc: str = "simulate",
     postfix: Callable[[int], str] | None = None,
     keep: Callable | None = None,
+    watch: Callable | None = None,
 ):
     """Call ``run_chunk(carry, begin, stop) -> (carry, outputs)`` for ``[0, total)`` in chunks of
     ``chunk`` steps; return the final carry and the list of each chunk's outputs as NumPy
     pytrees. ``postfix(stop)`` labels the bar (e.g. the protocol stage). ``keep(begin, stop,
     outputs)``, if given, receives each chunk's NumPy outputs as it finishes and the list holds
     what it returns instead (e.g. where it wrote them to disk), so a long run need not hold
-    every chunk in memory."""
+    every chunk in memory. ``watch(begin, stop, carry, outputs)``, if given, looks at each
+    chunk first and may stop the run by raising (:class:`neurorat._finite.FiniteWatch`: a
+    state turned non-finite)."""
     chunk = max(1, min(int(chunk), int(total)))
     bar = None
     if progress:
@@ -43,6 +46,8 @@ def scan_in_chunks(
             stop = min(begin + chunk, total)
             carry, out = run_chunk(carry, begin, stop)
             out = jax.tree.map(np.asarray, out)
+            if watch is not None:
+                watch(begin, stop, carry, out)
             pieces.append(out if keep is None else keep(begin, stop, out))
             del out
             _interrupt.check()

@@ -200,7 +200,7 @@ def test_every_brain_parameter_is_declared_with_a_doc_and_a_source():
 
 
 def test_the_module_classes_check_their_values():
-    with pytest.raises(ParameterError, match=r"MotorParams.fap_duration=-1 .*\[0, inf\)"):
+    with pytest.raises(ParameterError, match=r"MotorParams.fap_duration=-1 .*\[0, 10\]"):
         motor.MotorParams(fap_duration=-1.0)
     with pytest.raises(ParameterError, match="HippocampalParams.place_width"):
         hippocampus.HippocampalParams(place_width=0.0)
@@ -227,7 +227,7 @@ def test_a_condition_mixes_lesion_terms_and_parameter_settings():
     for spec, message in (
         ("motor.fap_duraton=0.5", "did you mean 'motor.fap_duration'"),
         ("hippocampus.width=0.25", "unknown parameter 'hippocampus.width'"),
-        ("motor.fap_duration=-1", r"outside the allowed range \[0, inf\)"),
+        ("motor.fap_duration=-1", r"outside the allowed range \[0, 10\]"),
         ("brain.capacity=64", "'brain.capacity' is static"),
         ("hippocampus.capacity=64", "'hippocampus.capacity' is static"),
         ("dopamine=0.1+dorsal.dopamine=0.2", "both set parameter 'dorsal.dopamine'"),
@@ -272,7 +272,7 @@ def assert_usage_error(result, *expected):
     "options, expected",
     [
         (["--set", "motor.fap_duraton=0.5"], ["'--set'", "did you mean 'motor.fap_duration'"]),
-        (["--set", "motor.fap_duration=-1"], ["outside the allowed range [0, inf)"]),
+        (["--set", "motor.fap_duration=-1"], ["outside the allowed range [0, 10]"]),
         (["--set", "motor.fap_duration=abc"], ["must be a number, got 'abc'"]),
         (["--set", "motor.fap_duration"], ["expected PATH=VALUE"]),
         (["--set", "brain.variant=gpr2002"], ["did you mean 'gpr2001'"]),
@@ -281,7 +281,7 @@ def assert_usage_error(result, *expected):
         (["--lesion", "brain.capacity=64"], ["'--lesion'", "is static"]),
         (["--lesion", "motor.fap_duration=0.6", "--set", "motor.fap_duration=0.5"],
          ["set by both --set and --lesion"]),
-        (["--lesion", "hippocampus.place_width=0"], ["outside the allowed range (0, inf)"]),
+        (["--lesion", "hippocampus.place_width=0"], ["outside the allowed range [0.001, 10]"]),
     ],
 )  # fmt: skip
 def test_run_refuses_bad_parameters_before_any_work(options, expected, no_work, tmp_path):
@@ -297,7 +297,7 @@ def test_run_refuses_bad_parameters_before_any_work(options, expected, no_work, 
     [
         ("big:brain.capacity=64", ["'--condition'", "'brain.capacity' is static"]),
         ("x:motor.fap_duraton=0.5", ["did you mean 'motor.fap_duration'"]),
-        ("x:hippocampus.place_width=-1+amygdala", ["outside the allowed range (0, inf)"]),
+        ("x:hippocampus.place_width=-1+amygdala", ["outside the allowed range [0.001, 10]"]),
         ("x:motor.fap_duration=0.5@1:2", ["cannot have a time window"]),
     ],
 )

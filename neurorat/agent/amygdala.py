@@ -27,18 +27,19 @@ class AmygdalaParams:
     ``reward_max``: reward magnitude that gives full association (the paper's largest, 7)."""
 
     lit_value: float = field(
-        0.05, low=0.0, doc="pre-conditioned value of a lit goal light",
+        0.05, low=0.0, high=10.0, doc="pre-conditioned value of a lit goal light",
         source="Koene et al. sec. 4 (lit lights carry a pre-conditioned value); level our choice",
     )  # fmt: skip
     centre_value: float = field(
-        0.05, low=0.0, doc="pre-conditioned value of the lit centre lamp", source="our choice"
-    )
+        0.05, low=0.0, high=10.0, doc="pre-conditioned value of the lit centre lamp",
+        source="our choice",
+    )  # fmt: skip
     place_gain: float = field(
-        1.0, low=0.0, doc="value added by a place associated with the largest reward",
+        1.0, low=0.0, high=10.0, doc="value added by a place associated with the largest reward",
         source="our choice (tuned on seeds 0-99)",
     )  # fmt: skip
     reward_max: float = field(
-        7.0, positive=True, doc="reward that gives full place-value association",
+        7.0, low=0.1, high=100.0, doc="reward that gives full place-value association",
         source="the paper's largest reward, 7 (Koene et al. sec. 4)",
     )  # fmt: skip
 

@@ -155,29 +155,33 @@ class BrainConfig:
     """
 
     control_dt: float = field(
-        0.05, positive=True, static=True, units="s", doc="seconds per control step",
+        0.05, low=0.01, high=0.2, static=True, units="s",
+        doc="seconds per control step (at least 10 ms, the relays' time constant; at most 0.2 s, "
+        "so that a fixed action pattern, 0.4 s, lasts two steps; a multiple of 5 ms on Brax "
+        "physics and of 0.1 ms for spiking rats: docs/brain.md)",
         source="our choice: the paper leaves the step open; 50 ms lets the robot complete its "
         "visits within each stage's step budget",
     )  # fmt: skip
     substeps: int = field(
-        5, low=1, static=True,
+        5, low=1, high=100, static=True,
         doc="circuit steps per control step (the circuit integrates at control_dt / substeps)",
         source="our choice: 10 ms steps, a quarter of the basal ganglia's 40 ms time constant",
     )  # fmt: skip
     capacity: int = field(
-        128, low=1, static=True, units="cells", doc="place-cell slots (the map's array size)",
+        128, low=1, high=1024, static=True, units="cells",
+        doc="place-cell slots (the map's array size)",
         source="our choice: room for the paper's map (fig. 4)",
     )  # fmt: skip
     override_gain: float = field(
-        10.0, low=0.0, static=True,
+        10.0, low=0.0, high=100.0, static=True,
         doc="slope of the high-gain copy of the dorsal input on the ventral override channel",
         source=_OVERRIDE,
     )  # fmt: skip
     override_threshold: float = field(
-        0.1, low=0.0, static=True, doc="threshold of that copy", source=_OVERRIDE
+        0.1, low=0.0, high=1.0, static=True, doc="threshold of that copy", source=_OVERRIDE
     )
     override_inhibition: float = field(
-        1.0, low=0.0, static=True,
+        1.0, low=0.0, high=10.0, static=True,
         doc="weight of the dorsal copy's inhibition of the 8 orienting channels (0: the copy "
         "only drives the override channel)",
         source="our completion of the paper's dorsal override (Koene et al. 2.1; "

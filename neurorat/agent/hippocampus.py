@@ -72,29 +72,32 @@ class HippocampalParams:
     """
 
     capacity: int = field(
-        128, low=1, static=True, units="cells", doc="place-cell slots (the layer's array size)",
+        128, low=1, high=1024, static=True, units="cells",
+        doc="place-cell slots (the layer's array size)",
         source="our choice: room for the paper's map (fig. 4)",
     )  # fmt: skip
     place_width: float = field(
-        0.15, positive=True,
+        0.15, low=0.001, high=10.0,
         doc="tuning width of a place cell in configuration space (~0.25 m place fields)",
         source=_NONE_GIVEN,
     )  # fmt: skip
     recruit_threshold: float = field(
-        0.45, low=0.0, high=1.0, doc="recruit a new cell when the best match is below this",
-        source=_NONE_GIVEN,
+        0.45, positive=True, high=1.0, source=_NONE_GIVEN,
+        doc="recruit a new cell when the best match is below this (above 0: a threshold of 0 "
+        "would never recruit, and the recruitment rule refuses it)",
     )  # fmt: skip
     match_threshold: float = field(
         0.8, low=0.0, high=1.0, doc="a match this good may correct path integration",
         source=_NONE_GIVEN,
     )  # fmt: skip
     drift_threshold: float = field(
-        0.2, low=0.0, units="m",
+        0.2, low=0.0, high=10.0, units="m",
         doc="distance between path integration and the matched place before correcting",
         source=_NONE_GIVEN,
     )  # fmt: skip
     view_width: float = field(
-        0.6, positive=True, units="rad", doc="tuning width of distal stimulus recognition",
+        0.6, low=0.01, high=2 * math.pi, units="rad",
+        doc="tuning width of distal stimulus recognition",
         source=_NONE_GIVEN,
     )  # fmt: skip
     ahead: float = field(
@@ -103,7 +106,7 @@ class HippocampalParams:
         source=_NONE_GIVEN,
     )  # fmt: skip
     near_size: float = field(
-        1.2, low=0.0, units="rad",
+        1.2, low=0.0, high=math.pi, units="rad",
         doc="apparent size above which a stimulus ahead is 'at' the place",
         source=_NONE_GIVEN,
     )  # fmt: skip

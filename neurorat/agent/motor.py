@@ -27,6 +27,9 @@ CONSUME = FIXED_ACTIONS.index("consume")
 
 
 _OPEN = "our choice: Koene et al. (sec. 2.1) give no numbers"
+TOP_SPEED = 0.6
+"""The robot's top speed, m/s: wheel radius 0.03 m x top wheel speed 20 rad/s
+(:class:`neurorat.environments.maze.Robot`)."""
 
 
 @parameter_set
@@ -49,23 +52,28 @@ class MotorParams:
         source="Koene et al. sec. 2.1 (away from a wall on the left: a weak backward motion of "
         "the left wheel, a strong one of the right); magnitudes our choice",
     )  # fmt: skip
-    forward: float = field(0.25, low=0.0, units="m/s", doc="orienting speed", source=_OPEN)
+    forward: float = field(
+        0.25, low=0.0, high=TOP_SPEED, units="m/s", source=_OPEN,
+        doc=f"orienting speed (at most the robot's top speed, {TOP_SPEED:g} m/s: wheel radius x "
+        "top wheel speed)",
+    )  # fmt: skip
     turn_gain: float = field(
-        4.0, low=0.0, units="1/s", doc="orienting turn rate per rad of direction error",
+        4.0, low=0.0, high=100.0, units="1/s",
+        doc="orienting turn rate per rad of direction error",
         source=_OPEN,
     )  # fmt: skip
     restlessness_threshold: float = field(
-        1.0, low=0.0, units="s", doc="indecision before a random turn", source=_OPEN
+        1.0, low=0.0, high=60.0, units="s", doc="indecision before a random turn", source=_OPEN
     )
     restlessness_decay: float = field(
-        0.3, low=0.0, units="1/s",
+        0.3, low=0.0, high=100.0, units="1/s",
         doc="rate at which restlessness calms down while an action runs cleanly (it builds "
         "during indecision and wall-avoidance reflexes)",
         source="our completion of the paper's restlessness (docs/replication.md; tuned on "
         "seeds 0-99): the paper resets it on any clean selection",
     )  # fmt: skip
     restless_turn_duration: float = field(
-        0.6, low=0.0, units="s", doc="length of a random turn", source=_OPEN
+        0.6, low=0.0, high=10.0, units="s", doc="length of a random turn", source=_OPEN
     )
     restless_turn: jax.Array = field(
         (0.4, -0.2), low=-1.0, high=1.0,
@@ -74,7 +82,7 @@ class MotorParams:
         "magnitudes our choice",
     )  # fmt: skip
     fap_duration: float = field(
-        0.4, low=0.0, units="s", doc="how long a fixed action pattern runs once elicited",
+        0.4, low=0.0, high=10.0, units="s", doc="how long a fixed action pattern runs once elicited",
         source="Koene et al. citing Tinbergen: once elicited, a pattern is uninfluenced by "
         "further cues; length our choice",
     )  # fmt: skip

@@ -26,7 +26,7 @@ class ParahippocampalParams:
     configuration (10: a 0.1 rad landmark counts as much as 1 rad of separation)."""
 
     size_gain: float = field(
-        10.0, low=0.0, units="1/rad",
+        10.0, low=0.0, high=100.0, units="1/rad",
         doc="weight of landmark apparent size against the angle code in the place configuration",
         source="our choice: a 0.1 rad landmark counts as much as 1 rad of separation",
     )  # fmt: skip

@@ -64,8 +64,9 @@ class SensoryParams:
     """
 
     size_reference: float = field(
-        0.5, positive=True, units="rad",
-        doc="apparent size at which visual salience saturates at 1 (a 0.20 m panel at 0.4 m)",
+        0.5, low=0.01, high=math.pi, units="rad",
+        doc="apparent size at which visual salience saturates at 1 (a 0.20 m panel at 0.4 m); "
+        "an apparent size is at most pi",
         source=_OPEN,
     )  # fmt: skip
     panel_innate: float = field(
@@ -85,10 +86,13 @@ class SensoryParams:
         source=_OPEN,
     )  # fmt: skip
     reward_scale: float = field(
-        1.0, positive=True, doc="battery change that saturates the taste salience", source=_OPEN
-    )
+        1.0, low=0.01, high=100.0, source=_OPEN,
+        doc="battery change that saturates the taste salience (the rewards are 1 to 7)",
+    )  # fmt: skip
     odometry_noise: float = field(
-        0.02, low=0.0, doc="relative noise of the wheel and gyro readings (path-integration drift)",
+        0.02, low=0.0, high=1.0,
+        doc="relative noise of the wheel and gyro readings (path-integration drift; 1: a noise "
+        "as large as the reading)",
         source=_OPEN,
     )  # fmt: skip
 

@@ -122,3 +122,27 @@ def jax_setup() -> None:
             raise click.UsageError(f"{error} (set NEURORAT_JAX_CACHE to a folder, or to "
                                    "'off')") from None  # fmt: skip
         click.echo(f"warning: no JAX compilation cache: {error}", err=True)
+
+
+class Diverged(click.ClickException):
+    """A run whose state turned non-finite (:class:`neurorat._finite.NonFiniteError`): one line
+    naming the first non-finite variable and the time, exit status
+    :data:`neurorat._finite.EXIT_STATUS` (3)."""
+
+    exit_code = 3
+
+    def __init__(self, error, out=None):
+        from neurorat.cli._output import MANIFEST
+
+        kept = ""
+        if out is not None:
+            left = [p.name for p in out.iterdir() if not p.name.startswith(".")]
+            if left == [MANIFEST]:  # nothing but the folder's manifest: leave no trace
+                (out / MANIFEST).unlink(missing_ok=True)
+                kept = "; nothing was written"
+            else:
+                kept = f"; nothing new was written to {out}"
+        super().__init__(
+            f"the run diverged: {error.failure.reason}{kept}. A parameter (--set) or lesion may "
+            "make the model unstable: see the ranges in docs/brain.md"
+        )

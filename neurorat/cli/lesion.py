@@ -154,6 +154,29 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
             click.echo(f"interrupted: {hint}", err=True)
             ctx.exit(_interrupt.exit_code(error))
     click.echo("wrote " + ", ".join(str(p) for p in written))
+    report_failures(ctx, ds)
+
+
+def report_failures(ctx, ds) -> None:
+    """Name every failed run of the study (:mod:`neurorat.studies.failures`) and exit with
+    status 3 after everything is written; nothing when every run finished."""
+    from neurorat._finite import EXIT_STATUS
+    from neurorat.studies.failures import failures
+
+    failed = failures(ds)
+    if not failed:
+        return
+    click.echo(
+        f"{len(failed)} of {ds.sizes['condition'] * ds.sizes['seed']} runs failed: their state "
+        "turned non-finite, so they are recorded as failed (variable 'failure' of study.nc) and "
+        "left out of every statistic:",
+        err=True,
+    )
+    for condition, seed, reason in failed[:20]:
+        click.echo(f"  {condition} / seed {seed}: {reason}", err=True)
+    if len(failed) > 20:
+        click.echo(f"  ... and {len(failed) - 20} more", err=True)
+    ctx.exit(EXIT_STATUS)
 
 
 def _brain_options(ctx, protocol, neurons, neurons_per_channel) -> dict:

@@ -92,6 +92,9 @@ def replicate(ctx, physics, seeds, out, sham_only, batch_size, yes, steps_per_st
                        command="replicate")  # fmt: skip
         written = [out / "study.nc", *_write_table(ds, out, resamples)]
     click.echo("wrote " + ", ".join(str(p) for p in written))
+    from neurorat.cli.lesion import report_failures
+
+    report_failures(ctx, ds)
 
 
 def _conditions(steps_per_stage: int | None, sham_only: bool) -> list[str]:

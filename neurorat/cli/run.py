@@ -71,7 +71,7 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
         protocol_ = PlusMazeProtocol()
         if steps_per_stage is not None:
             protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
-        parameters = _parameters(settings)
+        parameters = _parameters(settings, physics)
         lesion = _lesion(lesions, parameters, protocol_.total)
         jax_setup()
         prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
@@ -98,15 +98,19 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
     )
 
 
-def _parameters(settings) -> dict:
-    """The ``--set`` options as checked parameter settings (a usage error names the bad one)."""
-    from neurorat.agent.brain import brain_parameters
+def _parameters(settings, physics: str) -> dict:
+    """The ``--set`` options as checked parameter settings, each in its range and together
+    (:func:`neurorat.agent.interactions.check_together`); a usage error names the bad one."""
+    from neurorat.agent.brain import BrainConfig, brain_parameters, configured
+    from neurorat.agent.interactions import check_together
     from neurorat.parameters import ParameterError
 
     try:
-        return brain_parameters().parse_all(settings)
+        parameters = brain_parameters().parse_all(settings)
+        check_together(configured(BrainConfig(), parameters), physics)
     except ParameterError as error:
         raise click.BadParameter(str(error), param_hint="'--set'") from None
+    return parameters
 
 
 def _lesion(specs, parameters: dict, steps: int):
@@ -137,12 +141,16 @@ def _simulate(experiment, seed, lesion, path):
     returned reads it lazily); a lesion the run refuses (a window outside it) is a usage
     error."""
     from neurorat import _interrupt
+    from neurorat._finite import NonFiniteError
+    from neurorat.cli._common import Diverged
     from neurorat.lesion import LesionError
 
     try:
         ds = experiment.run(seed, lesion, full=True, progress=True, out=path)
     except LesionError as error:
         raise click.BadParameter(str(error), param_hint="'--lesion'") from None
+    except NonFiniteError as error:  # stopped at the chunk where it turned non-finite: exit 3
+        raise Diverged(error, Path(path).parent) from None
     _interrupt.check()  # a signal swallowed inside XLA stops the command before it writes
     return ds
 

@@ -33,6 +33,7 @@ import xarray as xr
 from neurorat._chunks import scan_in_chunks
 from neurorat._cores import cores
 from neurorat._export import Unstable, exported_runner, fingerprint
+from neurorat._finite import FiniteWatch
 from neurorat._jax_setup import exported_folder
 from neurorat._kernels import argsort, carry_bytes, loop_runner
 from neurorat._pytree import pytree_dataclass
@@ -272,6 +273,7 @@ class PlusMazeExperiment:
         chunk_steps: int = 1025,
         entries: int | None = None,
         spool=None,
+        failures: list | None = None,
     ) -> dict:
         """Run (lesion, seed) ``pairs`` as one vmapped batch; step records and the final place
         map as numpy arrays with a leading pair axis. Every lesion and seed is checked first
@@ -285,6 +287,11 @@ class PlusMazeExperiment:
         results whatever else is in its batch, so a study equals its runs done alone. For the
         same reason a study's batch on the CPU can run in equal groups (:func:`lane_groups`,
         padded likewise), side by side on the cores.
+
+        A lane whose state turns non-finite (:mod:`neurorat._finite`) stops the batch at the end
+        of that chunk with :class:`~neurorat._finite.NonFiniteError`; with ``failures`` (a list)
+        the batch runs on instead and the list receives each pair's failure (a
+        :class:`~neurorat._finite.Failure`, or None).
         """
         pairs = [(self.check_lesion(lesion), check_seed(seed)) for lesion, seed in pairs]
         if not pairs:
@@ -298,9 +305,13 @@ class PlusMazeExperiment:
             entries = self.brain.lesion_entries([lesion for lesion, _ in padded])
         params = self._lane_params([lesion for lesion, _ in padded], entries)
         carry = self._lane_initial([seed for _, seed in padded])
+        watch = FiniteWatch(lanes, self.env.control_dt, real=n, stop=failures is None,
+                            roots=("environment", "brain", "protocol"))  # fmt: skip
         records, final = self._scan(
-            self._runner(full), params, carry, groups, chunk_steps, progress, spool
+            self._runner(full), params, carry, groups, chunk_steps, progress, spool, watch
         )
+        if failures is not None:
+            failures.extend(watch.failures[:n])
         records |= self._final_records(final)
         return {k: v[:n] for k, v in records.items()}
 
@@ -388,7 +399,7 @@ class PlusMazeExperiment:
         records = self.run_pairs(pairs, full=full, progress=progress, chunk_steps=chunk_steps)
         return self.to_dataset(records, seeds=seeds, lesions=lesions, batched=True)
 
-    def _scan(self, fn, params, carry, groups, chunk_steps, progress, spool=None):
+    def _scan(self, fn, params, carry, groups, chunk_steps, progress, spool=None, watch=None):
         """The protocol in chunks over ``groups`` equal groups of lanes (``params`` and ``carry``
         on the host, lanes first): each group is a compiled call of ``fn`` of its own, the
         groups of a chunk run at once on as many threads as there are cores (a one-kernel call
@@ -444,6 +455,7 @@ class PlusMazeExperiment:
                 desc="plus maze",
                 postfix=stage,
                 keep=keep,
+                watch=watch,
             )
         finally:
             if pool is not None:

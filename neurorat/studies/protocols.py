@@ -258,6 +258,11 @@ class PlusMazeStudy(StudyProtocol):
     extra_values = sum(
         math.prod(RUN_ARRAYS.dim(d).size for d in v.dims) for v in RUN_ARRAYS.variables
     )  # recall_order, pretraining_order, arm_reward: 12
+    run_arrays = {
+        v.name: (v.dims, tuple(RUN_ARRAYS.dim(d).size for d in v.dims))
+        for v in RUN_ARRAYS.variables
+    }
+    """Each per-run array's dims and shape (what a failed run holds NaN in)."""
 
     def __init__(self, physics: str, options=None):
         from neurorat.agent.brain import BrainConfig, brain_circuit, brain_parameters
@@ -360,15 +365,25 @@ class PlusMazeStudy(StudyProtocol):
         from its Dataset), which is built only for a recording (``record``)."""
         from neurorat.experiments.plus_maze_metrics import plus_maze_metrics
 
+        from .failures import failed_result
         from .firing_rates import mean_firing_rates
 
         exp = self.experiment  # conditions keep their parameter settings: the brain applies them
         pairs = [(self.condition(Lesion.parse(lesion)), seed) for lesion, seed in pairs]
-        records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries)
+        failures = []  # a lane that turns non-finite is a failed run; the others run on
+        records = exp.run_pairs(pairs, full=record, progress=progress, entries=self._entries,
+                                failures=failures)  # fmt: skip
         over_time = exp.time_coordinates()  # one run's time, step and stage: every lane's
         results = []
         for i, (lesion, seed) in enumerate(pairs):
             one = {k: v[i] for k, v in records.items()}
+            if failures[i] is not None:
+                recording = None
+                if record:
+                    ds = exp.to_dataset(one, seeds=[seed], lesions=[lesion], batched=False)
+                    recording = _strip(ds)
+                results.append(failed_result(self, failures[i], recording))
+                continue
             run = {**one, **over_time}
             metrics, extra = flatten_plus_maze_metrics(plus_maze_metrics(run))
             if self.pools:

@@ -339,9 +339,12 @@ def batch_files(out: Path) -> list[Path]:
 def batch_dataset(pairs, results, metric_names) -> xr.Dataset:
     """One batch's runs as a Dataset over ``run``: coords ``lesion_key``, ``lesion``, ``seed``;
     one variable per metric; per-run arrays; recordings (``rec_*``) when present."""
+    from neurorat.studies.failures import FAILURE
+
     data = {}
     for name in metric_names:
         data[name] = ("run", np.asarray([r["metrics"][name] for r in results]))
+    data[FAILURE] = ("run", np.asarray([str(r.get(FAILURE, "")) for r in results], dtype=object))
     for name, (dims, _) in results[0]["extra"].items():
         data[name] = (("run", *dims), np.stack([r["extra"][name][1] for r in results]))
     coords = {
@@ -369,6 +372,7 @@ def write_batch(out: Path, ds: xr.Dataset) -> Path:
 def read_batches(out: Path) -> dict:
     """Every finished run in ``out``: ``(lesion_key, seed) -> (batch Dataset, run index)``."""
     from neurorat import _interrupt
+    from neurorat.studies.failures import FAILURE
 
     runs = {}
     for path in batch_files(out):
@@ -378,6 +382,8 @@ def read_batches(out: Path) -> dict:
         except Exception as error:  # a damaged file names itself
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
                              "runs") from None  # fmt: skip
+        if FAILURE not in ds:  # written before failed runs were recorded: none failed
+            ds[FAILURE] = ("run", np.full(ds.sizes["run"], "", dtype=object))
         for i, (key, seed) in enumerate(zip(run_keys(ds), ds.seed.values, strict=True)):
             runs.setdefault((key, int(seed)), (ds, i))
     return runs

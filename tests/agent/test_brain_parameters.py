@@ -34,7 +34,7 @@ def test_bad_names_and_values_are_refused_before_the_brain_is_built(monkeypatch)
     monkeypatch.setattr(brain_module, "_resting_levels", pytest.fail)
     with pytest.raises(ParameterError, match="did you mean 'motor.fap_duration'"):
         RatBrain(parameters={"motor.fap_duraton": 0.5})
-    with pytest.raises(ParameterError, match=r"outside the allowed range \(0, inf\)"):
+    with pytest.raises(ParameterError, match=r"outside the allowed range \[0.001, 10\]"):
         RatBrain(parameters={"hippocampus.place_width": -0.25})
     with pytest.raises(ParameterError, match="unknown brain module 'motr'; did you mean 'motor'"):
         RatBrain(motr=motor.MotorParams())

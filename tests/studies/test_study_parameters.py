@@ -94,7 +94,7 @@ def test_the_study_records_the_parameters_each_condition_used(mixed):
         ("big:brain.capacity=64", "'brain.capacity' is static"),
         ("big:hippocampus.capacity=64+amygdala", "'hippocampus.capacity' is static"),
         ("x:motor.fap_duraton=0.5", "condition 'x'.*did you mean 'motor.fap_duration'"),
-        ("x:motor.fap_duration=-0.5", r"outside the allowed range \[0, inf\)"),
+        ("x:motor.fap_duration=-0.5", r"outside the allowed range \[0, 10\]"),
         ({"x": {"motor.fap_duration": "long"}}, "must be a number, got 'long'"),
         ({"x": {"motor.fap_duration": 0.5, "motor.fap_duratio": 0.5}}, "did you mean"),
     ],

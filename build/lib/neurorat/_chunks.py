@@ -1,0 +1,56 @@
+"""One long ``lax.scan`` run as consecutive compiled chunks, with a progress bar.
+
+A run is split into chunks so that a progress bar can move, a signal can stop it between chunks
+(:func:`neurorat._interrupt.check`), and each chunk's outputs leave the device as it finishes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import numpy as np
+
+from neurorat import _interrupt
+
+
+def scan_in_chunks(
+    run_chunk: Callable,
+    carry,
+    total: int,
+    chunk: int,
+    *,
+    progress: bool = False,
+    desc: str = "simulate",
+    postfix: Callable[[int], str] | None = None,
+    keep: Callable | None = None,
+):
+    """Call ``run_chunk(carry, begin, stop) -> (carry, outputs)`` for ``[0, total)`` in chunks of
+    ``chunk`` steps; return the final carry and the list of each chunk's outputs as NumPy
+    pytrees. ``postfix(stop)`` labels the bar (e.g. the protocol stage). ``keep(begin, stop,
+    outputs)``, if given, receives each chunk's NumPy outputs as it finishes and the list holds
+    what it returns instead (e.g. where it wrote them to disk), so a long run need not hold
+    every chunk in memory."""
+    chunk = max(1, min(int(chunk), int(total)))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, desc=desc, unit="step")
+    pieces = []
+    try:
+        for begin in range(0, total, chunk):
+            stop = min(begin + chunk, total)
+            carry, out = run_chunk(carry, begin, stop)
+            out = jax.tree.map(np.asarray, out)
+            pieces.append(out if keep is None else keep(begin, stop, out))
+            del out
+            _interrupt.check()
+            if bar is not None:
+                if postfix is not None:
+                    bar.set_postfix_str(postfix(stop))
+                bar.update(stop - begin)
+    finally:
+        if bar is not None:
+            bar.close()
+    return carry, pieces

@@ -1,0 +1,124 @@
+"""Shared pieces of the command line: options checked before anything runs, and interrupts.
+
+* :func:`parse_lesions`: repeated ``--lesion`` options, validated against the circuit;
+* :class:`Finite`: a float option that refuses NaN, infinities and values outside its range;
+* :data:`SEED`: a seed option in ``[0, MAX_SEED]`` (a larger one would wrap to another animal);
+* :func:`interruptible`: one SIGINT or SIGTERM stops the command with one line and exit status
+  130 or 143.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+
+import click
+
+from neurorat._seeds import MAX_SEED, SeedError, check_seed
+from neurorat.lesion import Lesion, LesionError, check_windows
+
+
+def parse_lesions(specs, circuit=None, *, dt=None, steps=None, what="the run"):
+    """Combine repeated ``--lesion`` options with '+' and check them (a usage error, exit 2,
+    naming the bad part and the nearest valid name, before any simulation). Given the run's
+    ``steps`` of ``dt`` seconds, a window that would never act in it is refused too. With a
+    ``circuit`` the lesion is resolved against it, once, and the
+    :class:`~neurorat.circuits.ResolvedLesion` returned (what the command passes on); without
+    one, the parsed :class:`~neurorat.Lesion`."""
+    lesion = Lesion()
+    try:
+        for spec in specs:
+            lesion = lesion + Lesion.parse(spec)
+        if circuit is not None:
+            from neurorat.circuits import resolve_lesion
+
+            return resolve_lesion(lesion, circuit, dt, steps=steps, what=what)
+        if steps is not None:
+            check_windows(lesion, steps * dt, dt, steps=steps, what=what)
+    except LesionError as error:
+        raise click.BadParameter(str(error), param_hint="'--lesion'") from None
+    return lesion
+
+
+class Finite(click.FloatRange):
+    """A float option that must be finite and lie in its range (bounds as in
+    :class:`click.FloatRange`): ``nan``, ``inf`` and out-of-range values are usage errors
+    (exit status 2) naming the value and the range."""
+
+    name = "float"
+
+    def convert(self, value, param, ctx):
+        number = click.FLOAT.convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number (expected {self._interval()})", param, ctx)
+        if self.min is not None or self.max is not None:
+            return super().convert(number, param, ctx)
+        return number
+
+    def _interval(self) -> str:
+        return self._describe_range()
+
+    def _describe_range(self) -> str:
+        if self.min is None and self.max is None:
+            return "finite"
+        return super()._describe_range()
+
+
+class Seed(click.IntRange):
+    """A seed in ``[0, MAX_SEED]``: JAX keys keep 32 bits, so a larger seed would silently be
+    the same animal as a smaller one."""
+
+    name = "seed"
+
+    def __init__(self):
+        super().__init__(0, MAX_SEED)
+
+    def convert(self, value, param, ctx):
+        number = click.INT.convert(value, param, ctx)
+        try:
+            return check_seed(number)
+        except SeedError as error:
+            self.fail(str(error), param, ctx)
+
+
+SEED = Seed()
+
+
+@contextlib.contextmanager
+def interruptible(kept):
+    """Run the block with :func:`neurorat._interrupt.handling`; on SIGINT or SIGTERM (or
+    Ctrl-C) print ``interrupted: <kept()>`` to stderr and exit 130 or 143, no traceback.
+    ``kept`` is a function returning what the interrupted command leaves on disk."""
+    from neurorat import _interrupt
+
+    try:
+        with _interrupt.handling():
+            yield
+            _interrupt.check()
+    except KeyboardInterrupt as error:
+        click.echo(f"\ninterrupted: {kept()}", err=True)
+        raise click.exceptions.Exit(_interrupt.exit_code(error)) from None
+
+
+def kept_files(out, written) -> str:
+    """What an interrupted command leaves in ``out``: the files it finished (written
+    atomically, so never a half-written one)."""
+    if not written:
+        return f"nothing was written to {out} (results are written when the run ends)"
+    return f"kept {', '.join(p.name for p in written)} in {out}; the other results were not written"
+
+
+def jax_setup() -> None:
+    """Switch on JAX's persistent compilation cache (a second run skips most compiling); call
+    it before the command writes anything. A ``NEURORAT_JAX_CACHE`` that cannot be used (a
+    file, a path under a file, a folder that cannot be made) is a usage error (exit 2); an
+    unusable default folder only costs time (a warning)."""
+    from neurorat._jax_setup import CacheError, chosen, enable_compilation_cache
+
+    try:
+        enable_compilation_cache()
+    except CacheError as error:
+        if chosen():
+            raise click.UsageError(f"{error} (set NEURORAT_JAX_CACHE to a folder, or to "
+                                   "'off')") from None  # fmt: skip
+        click.echo(f"warning: no JAX compilation cache: {error}", err=True)

@@ -1,0 +1,353 @@
+"""What a plus-maze run records, and the metrics a study keeps of it: declared once.
+
+:data:`RECORDING` declares ``recording.nc`` (the Dataset of
+:meth:`~neurorat.experiments.plus_maze.PlusMazeExperiment.run`) except the brain's circuit
+populations, which the circuit declares itself (:func:`plus_maze_schema` adds them). Each
+variable's ``source`` says where the closed loop reads it:
+
+* ``env.<field>``: the environment's ``State`` (``env.metrics.x``: the true pose, for analysis);
+* ``task.<field>``: the task state (lights, touches, the centre sensor);
+* ``protocol.<field>``: the protocol state (the seed's arm-to-reward mapping);
+* ``obs.<field>``: the observation the brain sensed at the step;
+* ``brain.<key>``: the record of :meth:`~neurorat.agent.RatBrain.step`;
+* ``final.<field>``: the brain state at the end of the run (no ``time`` dim).
+
+``recorded="always"`` marks what every run keeps, also without a full recording (the metrics'
+inputs, :data:`METRIC_INPUTS`, and the trajectory); the rest only a full recording.
+
+:data:`METRICS` declares the per-run metrics of a plus-maze lesion study (``study.nc``): one
+scalar per metric, and per-run arrays over ``visit`` and ``arm``.
+
+Only the constants and :mod:`neurorat.records` are imported (no JAX).
+"""
+
+from __future__ import annotations
+
+from neurorat.constants import ARM_NAMES, MODE_LABELS, STAGES, MotorMode
+from neurorat.records import STRING, Attr, Dim, Schema, Variable
+
+_STAGE_LIST = ", ".join(STAGES)
+_MODES = ", ".join(f"{m.value}: {m.label}" for m in MotorMode)
+
+
+def _v(name, dims, units, meaning, source, dtype="float32", always=False):
+    return Variable(name, dims, units, meaning, dtype, source, "always" if always else "full")
+
+
+T = ("time",)
+
+# fmt: off
+_VARIABLES = (
+    # the rat and the task (true state, for analysis only)
+    _v("x", T, "m", "true position of the rat, east", "env.metrics.x", always=True),
+    _v("y", T, "m", "true position of the rat, north", "env.metrics.y", always=True),
+    _v("yaw", T, "rad", "true heading, counter-clockwise from east", "env.metrics.yaw",
+       always=True),
+    _v("lit", T + ("arm",), "", "which arm lights are lit", "task.lit", "bool", True),
+    _v("touching", T + ("arm",), "", "the rat touches the arm's end wall", "task.touching",
+       "bool", True),
+    _v("reward", T, "1", "reward delivered by the task this step", "env.reward", always=True),
+    _v("centre_entered", T, "", "the rat entered the maze centre this step",
+       "task.centre_entered", "bool", True),
+    _v("arm_reward", T + ("arm",), "1", "reward of each arm in this protocol",
+       "protocol.arm_reward", always=True),
+    # what the brain did
+    _v("wheels", T + ("wheel",), "rad/s", "wheel speed commands", "brain.wheels", always=True),
+    _v("mode", T, "", f"motor mode ({_MODES}; labels in attr mode_labels)", "brain.mode",
+       "int32", True),
+    _v("clean_selection", T, "", "exactly one action selected", "brain.clean_selection",
+       "bool", True),
+    _v("closely_fought", T, "", "the runner-up ventral channel was also nearly dis-inhibited",
+       "brain.closely_fought", "bool", True),
+    _v("landmark_occluded", T, "", "a landmark is hidden behind a wall",
+       "brain.landmark_occluded", "bool", True),
+    _v("recruited", T, "", "a place cell was recruited this step", "brain.recruited", "bool",
+       True),
+    _v("corrected", T, "", "path integration was reset by a place-cell match (drift "
+       "correction)", "brain.corrected", "bool", True),
+    _v("reward_sensed", T, "1", "the change in battery charge the brain sensed",
+       "brain.reward_sensed"),
+    _v("dorsal_selected", T + ("dorsal_channel",), "", "dis-inhibited dorsal channels",
+       "brain.dorsal_selected", "bool"),
+    _v("ventral_selected", T + ("sector",), "", "dis-inhibited orienting sectors",
+       "brain.ventral_selected", "bool"),
+    _v("restlessness", T, "s", "accumulated indecision", "brain.restlessness"),
+    _v("pi_position", T + ("xy",), "m",
+       "path-integration estimate of position (path-integration frame)", "brain.pi_position"),
+    _v("pi_heading", T, "rad", "path-integration heading", "brain.pi_heading"),
+    _v("learnt_place_value", T + ("cell",), "1",
+       "the weights of the plastic projection place_cells->amygdala after the step (the value "
+       "learnt for each place so far)", "brain.learnt_place_value"),
+    # what the brain sensed at the step
+    _v("sensor_whiskers", T + ("whisker",), "1", "whisker touch salience in [0, 1]",
+       "obs.whiskers"),
+    _v("sensor_odometry", T + ("wheel",), "rad", "wheel rotation during the previous step",
+       "obs.odometry"),
+    _v("sensor_gyro", T, "rad/s", "yaw rate", "obs.gyro"),
+    _v("sensor_battery", T, "1", "battery charge (the voltmeter)", "obs.battery"),
+    _v("sensor_centre_floor", T, "", "the centre floor touch sensor", "obs.centre_floor",
+       "bool"),
+    _v("sensor_landmark_direction", T + ("landmark",), "rad",
+       "egocentric direction of each landmark (positive left)", "obs.vision.landmark_direction"),
+    _v("sensor_landmark_visible", T + ("landmark",), "", "visibility of each landmark",
+       "obs.vision.landmark_visible", "bool"),
+    _v("sensor_panel_direction", T + ("panel_slot",), "rad",
+       "egocentric direction of the goal panels", "obs.vision.panel_direction"),
+    _v("sensor_panel_size", T + ("panel_slot",), "rad", "apparent size of the goal panels",
+       "obs.vision.panel_size"),
+    _v("sensor_panel_lit", T + ("panel_slot",), "", "the goal panels are lit",
+       "obs.vision.panel_lit", "bool"),
+    # the final place map (the brain state at the end of the run)
+    _v("place_recruited_at", ("cell",), "",
+       "control step at which each slot was recruited (negative: never)",
+       "final.hippocampus.recruited_at", "int32", True),
+    _v("place_estimate", ("cell", "xy"), "m",
+       "the place stored with each cell (path-integration frame)", "final.hippocampus.place",
+       always=True),
+    _v("place_value", ("cell",), "1", "the value the amygdala associated with each place: the "
+       "learnt weights of the plastic projection place_cells->amygdala at the end of the run",
+       "final.place_value", always=True),
+    _v("place_has_stimulus", ("cell",), "", "the cell stores a place-stimulus association",
+       "final.has_stimulus", "bool", True),
+    _v("place_stimulus", ("cell", "code"), "1", "the landmark code of the stimulus associated "
+       "with each place: the learnt weights of the plastic projection "
+       "stimulus_ahead->place_cells at the end of the run (zeros: none)",
+       "final.place_stimulus", always=True),
+)
+# fmt: on
+
+RECORDING = Schema(
+    "plus_maze",
+    dims=(
+        Dim("time", "control steps of the three stages, 50 ms each"),
+        Dim("arm", "the maze's arms, in arm order", ARM_NAMES),
+        Dim("wheel", "the robot's two wheels", ("left", "right")),
+        Dim("xy", "planar position components (m)", ("x", "y")),
+        Dim("whisker", "the whisker groups"),
+        Dim("sector", "egocentric direction sectors, counter-clockwise from ahead"),
+        Dim("dorsal_channel", "the dorsal basal ganglia's fixed action patterns"),
+        Dim("ventral_channel", "the 8 sectors and `dorsal_override`"),
+        Dim("cell", "place-cell slots"),
+        Dim(
+            "code",
+            "landmark-relative code of a stimulus: cos and sin of the angle to each landmark",
+            ("cos_1", "cos_2", "sin_1", "sin_2"),
+        ),
+        Dim("taste_unit", "the taste relay"),
+        Dim("value_unit", "the value of the current place (`place_reward`, `reward_size`)"),
+        Dim("copy_unit", "the high-gain dorsal copy (`dorsal_copy`)"),
+        Dim("landmark", "the external landmarks, in `Maze.landmarks` order"),
+        Dim(
+            "panel_slot",
+            "unlabeled goal panels as the eyes report them (sorted by direction, unseen last)",
+            size=len(ARM_NAMES),
+        ),
+    ),
+    coords=(
+        Variable("time", T, "s", "end of each control step, (step + 1) * dt", "float64"),
+        Variable("step", T, "", "control step index, from 0", "int64"),
+        Variable("stage", T, "", f"stage of the protocol: {_STAGE_LIST}", STRING),
+    ),
+    variables=_VARIABLES,
+    attrs=(
+        Attr("dt", "control step (s)"),
+        Attr("physics", "the physics backend (`kinematic` or `brax`)"),
+        Attr("lesion", "the lesion string (a JSON list of them for a batch)"),
+        Attr("seed", "the seed (a JSON list for a batch)"),
+        Attr(
+            "parameters",
+            "JSON: every parameter path of the brain (docs/brain.md) and the value the run used, "
+            'e.g. `"motor.fap_duration": 0.4` (per condition for a batch)',
+        ),
+        Attr("protocol", "JSON: steps per stage and whether pre-training is rewarded"),
+        Attr("brain", "JSON of `BrainConfig`"),
+        Attr(
+            "mode_labels",
+            f"JSON list of the motor modes' labels, indexed by `mode` ({', '.join(MODE_LABELS)})",
+        ),
+        Attr("neurorat_version", "the neurorat version that wrote it"),
+        Attr("command_line", "the command that wrote it (`-` from Python)"),
+    ),
+)
+
+METRIC_INPUTS = tuple(v.name for v in RECORDING.variables if v.recorded == "always")
+"""The variables the metrics read (:func:`~neurorat.experiments.plus_maze_metrics.plus_maze_metrics`):
+every run records them."""
+
+
+PLACE_CELL_SPIKES = _v(
+    "place_cells_spikes",
+    T + ("cell",),
+    "spikes",
+    "spike count over the control step of each "
+    "place cell's LIF neuron (a spiking brain, brain.neurons='lif'; docs/spiking.md)",
+    "brain.place_cells_spikes",
+)
+"""Recorded by a spiking brain only (:func:`plus_maze_schema` adds it)."""
+
+
+def plus_maze_schema(circuit, steps: int | None = None, landmarks=None) -> Schema:
+    """:data:`RECORDING` completed for one experiment: the populations of the brain's
+    ``circuit`` (and its unit dims' sizes and labels), ``steps`` control steps and the names of
+    the maze's ``landmarks``."""
+    schema = RECORDING.with_circuit(circuit).extended(variables=spike_count_variables(circuit))
+    if any(spec.spiking for spec in circuit.populations.values()):  # a spiking brain
+        schema = schema.extended(variables=[PLACE_CELL_SPIKES])
+    dims = []
+    if steps is not None:
+        dims.append(Dim("time", "", size=int(steps)))
+    if landmarks is not None:
+        dims.append(Dim("landmark", "", tuple(str(name) for name in landmarks)))
+    return schema.extended(dims=dims)
+
+
+def spiking_pools(circuit) -> dict[str, int]:
+    """Each pool of spiking neurons of ``circuit`` (``dorsal.gpi``, ``ventral.stn``, ...) and
+    its number of neurons (channels x neurons per channel); empty for a rate-coded brain."""
+    return {
+        name: int(spec.n) * int(spec.population.neurons)
+        for name, spec in circuit.populations.items()
+        if getattr(spec, "spiking", False) and getattr(spec.population, "neurons", None)
+    }
+
+
+def spike_count_variables(circuit) -> tuple[Variable, ...]:
+    """``<pool>_spike_count`` for each spiking pool of ``circuit``: the spikes of all its neurons
+    over each control step, kept by every run (``recorded="always"``), also a study's batch
+    without a full recording, for the pools' mean firing rates
+    (:mod:`neurorat.studies.firing_rates`)."""
+    return tuple(
+        _v(f"{name}_spike_count", T, "spikes",
+           f"spikes of all {n} neurons of {name} over the control step",
+           f"brain.{name}_spike_count", always=True)
+        for name, n in spiking_pools(circuit).items()
+    )  # fmt: skip
+
+
+def default_plus_maze_schema() -> Schema:
+    """:func:`plus_maze_schema` of the default experiment (the paper's protocol, the default
+    brain and the replication's maze); builds the circuit, compiles nothing."""
+    from neurorat.agent.brain import BrainConfig, brain_circuit
+    from neurorat.experiments.plus_maze import PlusMazeProtocol, maze_for_brain
+
+    landmarks = [lm.name for lm in maze_for_brain().landmarks]
+    return plus_maze_schema(brain_circuit(BrainConfig()), PlusMazeProtocol().total, landmarks)
+
+
+# ---------------------------------------------------------------------------------- metrics
+_ALL = (*STAGES, "overall")
+
+
+def _metric(name, units, meaning, dtype="int64", dims=()):
+    return Variable(name, dims, units, meaning, dtype)
+
+
+METRICS = Schema(
+    "plus_maze_metrics",
+    dims=(
+        Dim("visit", "the visits of a trial, in order", (1, 2, 3, 4)),
+        Dim("arm", "the maze's arms, in arm order", ARM_NAMES),
+    ),
+    variables=(
+        *(
+            _metric(
+                f"clean_selection_{s}",
+                "1",
+                f"fraction of control steps with a clean selection ({s})",
+                "float64",
+            )
+            for s in _ALL
+        ),
+        *(
+            _metric(
+                f"closely_fought_{s}",
+                "1",
+                f"fraction of control steps with a closely fought selection ({s})",
+                "float64",
+            )
+            for s in _ALL
+        ),
+        _metric("landmark_occluded_total", "steps", "control steps with the landmark occluded"),
+        _metric(
+            "landmark_occluded_with_indecision",
+            "steps",
+            "landmark-occluded steps without a clean selection",
+        ),
+        _metric(
+            "landmark_occluded_with_dorsal_control",
+            "steps",
+            "landmark-occluded steps under dorsal (fixed action) control",
+        ),
+        _metric(
+            "pretraining_descending", "1", "1 if the first pre-training trial visited 7, 5, 3, 1"
+        ),
+        _metric(
+            "pretraining_first_trial_visits", "arms", "arms reached in the first pre-training trial"
+        ),
+        _metric("pretraining_trials", "trials", "pre-training trials started"),
+        _metric(
+            "recall_descending",
+            "1",
+            "1 if the first recall trial visited 7, 5, 3, 1 (the paper's test)",
+        ),
+        _metric(
+            "recall_descending_fraction",
+            "1",
+            "fraction of complete recall trials in descending order of reward (NaN: none complete)",
+            "float64",
+        ),
+        _metric("recall_first_trial_visits", "arms", "arms reached in the first recall trial"),
+        _metric("recall_trials", "trials", "recall trials started"),
+        _metric("recall_complete_trials", "trials", "recall trials that reached all four arms"),
+        _metric(
+            "recall_visits",
+            "arms",
+            "arm visits (lights turned off by a touch) over all recall trials",
+        ),
+        _metric("training_rewards", "steps", "rewarded control steps in training"),
+        _metric("place_cells", "cells", "place cells recruited"),
+        _metric("value_places", "cells", "place cells associated with a reward value"),
+        _metric("drift_corrections", "count", "path-integration drift corrections"),
+        _metric(
+            "stalled",
+            "1",
+            "1 if the rat went 60 s or more, while a light was lit, without a visit or a return "
+            "to the centre (the stall measure)",
+        ),
+        _metric(
+            "longest_idle",
+            "s",
+            "the longest time, while a light was lit, without a visit or a return to the centre",
+            "float64",
+        ),
+    ),
+)
+"""The scalar metrics of one plus-maze run in a study (each a variable over ``condition``,
+``seed`` of ``study.nc``, with these ``long_name`` and ``units``)."""
+
+RUN_ARRAYS = Schema(
+    "plus_maze_run_arrays",
+    dims=METRICS.dims,
+    variables=(
+        _metric(
+            "recall_order",
+            "1",
+            "rewards of the first recall trial's visits (0: no visit)",
+            dims=("visit",),
+        ),
+        _metric(
+            "pretraining_order",
+            "1",
+            "rewards of the first pre-training trial's visits (0: no visit)",
+            dims=("visit",),
+        ),
+        _metric("arm_reward", "1", "the seed's arm-to-reward mapping", dims=("arm",)),
+    ),
+)
+"""The per-run arrays a plus-maze study keeps beside the scalar metrics."""
+
+
+def metric_docs(schema: Schema) -> dict[str, tuple[str, str]]:
+    """``name -> (meaning, units)`` of every variable of ``schema`` (a study protocol's
+    ``metric_docs``)."""
+    return {v.name: (v.meaning, v.units) for v in schema.variables}
