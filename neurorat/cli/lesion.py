@@ -93,6 +93,15 @@ def _parse_seeds(ctx, param, value):
     "still writes every file, so the study is the same and resumes alike.",
 )
 @click.option(
+    "--scheduler-timeout",
+    type=click.FloatRange(1.0, 7 * 24 * 3600.0),
+    default=60.0,
+    show_default=True,
+    metavar="SECONDS",
+    help="With --scheduler: how long to wait for a first worker when the scheduler has none "
+    "(a message says it waits; then the study is refused).",
+)
+@click.option(
     "--neurons",
     type=click.Choice(["rate", "lif"]),
     default="rate",
@@ -121,7 +130,8 @@ def _parse_seeds(ctx, param, value):
 @click.option("--quiet", is_flag=True, hidden=True, help="No progress bar.")
 @click.pass_context
 def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           neurons, neurons_per_channel, steps_per_stage, resamples, yes, quiet):  # fmt: skip
+           scheduler_timeout, neurons, neurons_per_channel, steps_per_stage, resamples, yes,
+           quiet):  # fmt: skip
     """Run a lesion study: every --condition x --seeds animals of the protocol, as vmapped
     batches; write OUT/study.nc, OUT/summary.csv and OUT/study.png and print the summary
     (mean, 95% bootstrap CI, Hedges' g and permutation p-value against sham). Rerun the same
@@ -140,7 +150,7 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
             brain = _brain_options(ctx, protocol, neurons, neurons_per_channel)
             ds, plan = _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out,
                               scheduler, steps_per_stage, resamples, yes, quiet,
-                              brain=brain)  # fmt: skip
+                              brain=brain, scheduler_timeout=scheduler_timeout)  # fmt: skip
             _interrupt.check()
             written = [out / "study.nc"]
             written += _summarise(ds, plan, out, resamples)
@@ -198,7 +208,8 @@ def _brain_options(ctx, protocol, neurons, neurons_per_channel) -> dict:
 
 
 def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None):  # fmt: skip
+           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None,
+           scheduler_timeout=None):  # fmt: skip
     """Plan, check, size and run the study (every refusal before any work); ``command`` names
     the command whose results ``out`` holds (``neurorat replicate`` runs its study here too);
     ``brain``: the plus-maze study's brain options (``{"neurons": "lif"}``)."""
@@ -230,13 +241,14 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         raise click.UsageError(str(error), ctx=ctx) from None
     client = None
     if scheduler is not None:  # reach the cluster before anything is written
-        from neurorat.studies.distributed import connect
+        from neurorat.studies.distributed import close_quietly, connect
 
-        try:
-            client, _ = connect(scheduler)
+        try:  # quiet: the command says in one line what went wrong with the cluster
+            client, _ = connect(scheduler, workers_timeout=scheduler_timeout, quiet=True,
+                                notify=lambda text: click.echo(text, err=True))  # fmt: skip
         except StudyError as error:
             raise click.BadParameter(str(error), ctx=ctx, param_hint="'--scheduler'") from None
-        ctx.call_on_close(client.close)
+        ctx.call_on_close(lambda: close_quietly(client))
     prepare_output(out, command, {
         "protocol": protocol, "conditions": list(conditions), "seeds": seeds_text(plan.seeds),
         "physics": physics, "batch_size": batch_size, "record": record,

@@ -57,19 +57,55 @@ def _distributed():
     return distributed
 
 
-def connect(scheduler, timeout: float | None = None):
+SCHEMES = ("tcp", "ws", "wss")
+"""Address schemes ``--scheduler`` takes; the others are refused with the reason (before any
+client is made, so nothing is left to fail later)."""
+OTHER_SCHEMES = {
+    "http": "a web address (the scheduler's dashboard?); give the scheduler's own address, "
+    "tcp://HOST:8786",
+    "https": "a web address; give the scheduler's own address, tcp://HOST:8786",
+    "inproc": "an address inside one process; pass that process's cluster or Client to "
+    "neurorat.study(..., scheduler=...) instead",
+    "ucx": "a UCX address, which needs ucx-py and a cluster set up for it; pass its Client to "
+    "neurorat.study(..., scheduler=...) instead",
+    "tls": "a TLS address, which needs the cluster's certificates; pass a Client made with "
+    "them to neurorat.study(..., scheduler=...) instead",
+}
+WORKER_TIMEOUT = 60.0
+"""Seconds to wait for a first worker to join a scheduler that has none (``--scheduler-timeout``)."""
+
+
+def connect(scheduler, timeout: float | None = None, *, workers_timeout: float | None = None,
+            notify=None, quiet: bool = False):  # fmt: skip
     """A ``distributed.Client`` for ``scheduler`` and whether the caller owns it (must close it).
 
     ``scheduler`` is a Dask scheduler address (``"tcp://127.0.0.1:8786"``; a bare
     ``host:port`` means TCP), a ``distributed.Client`` (used as it is) or a cluster object
-    (``LocalCluster``, ``SLURMCluster``, ...). A malformed address, or one that does not answer
-    within ``timeout`` seconds (default :data:`CONNECT_TIMEOUT`), raises :class:`StudyError`.
+    (``LocalCluster``, ``SLURMCluster``, ...). Refused with :class:`StudyError`, before any work:
+    a malformed address or a scheme it cannot use (:data:`OTHER_SCHEMES`); an address that does
+    not answer as a Dask scheduler within ``timeout`` seconds (default
+    :data:`CONNECT_TIMEOUT`: nothing answers, or something else does, such as a web server;
+    checked by a bounded handshake of Dask's own protocol before any client is made); and a
+    scheduler that has no worker and gets none within ``workers_timeout`` seconds (default
+    :data:`WORKER_TIMEOUT`; ``notify(text)`` is told that it waits). ``quiet``: Dask's client
+    logs no errors (every failed reconnection to a lost scheduler comes with a traceback; the
+    command line reports a lost scheduler in one line instead).
     """
     distributed = _distributed()
+    if quiet:
+        import logging
+
+        for name in ("distributed.client", "distributed.comm", "distributed.core"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+    workers_timeout = WORKER_TIMEOUT if workers_timeout is None else float(workers_timeout)
     if isinstance(scheduler, distributed.Client):
+        _await_workers(scheduler, str(scheduler.scheduler.address), workers_timeout, notify)
         return scheduler, False
     if isinstance(scheduler, distributed.deploy.Cluster):
-        return distributed.Client(scheduler, set_as_default=False), True
+        client = distributed.Client(scheduler, set_as_default=False)
+        _await_workers(client, str(scheduler.scheduler_address), workers_timeout, notify,
+                       owned=True)  # fmt: skip
+        return client, True
     if not isinstance(scheduler, str) or not scheduler.strip():
         raise StudyError(
             f"scheduler must be a Dask scheduler address such as {EXAMPLE!r}, a "
@@ -78,23 +114,103 @@ def connect(scheduler, timeout: float | None = None):
     from distributed.comm.addressing import parse_address, parse_host_port
 
     address = scheduler.strip()
+    scheme = address.split("://", 1)[0].lower() if "://" in address else "tcp"
+    if scheme in OTHER_SCHEMES:
+        raise StudyError(f"scheduler address {address!r} is {OTHER_SCHEMES[scheme]}")
     try:
         scheme, location = parse_address(address)
-        if scheme in ("tcp", "tls", "ws", "wss"):
+        if scheme in ("tcp", "ws", "wss"):
             parse_host_port(location)
+        if scheme not in SCHEMES:
+            raise ValueError(f"unknown address scheme {scheme!r} (known: {', '.join(SCHEMES)})")
     except ValueError as error:
         raise StudyError(
             f"bad scheduler address {address!r}: {error} (expected e.g. {EXAMPLE!r})"
         ) from None
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    _probe(address, timeout)
     try:
         client = distributed.Client(address, timeout=timeout, set_as_default=False)
     except (OSError, ValueError, TypeError) as error:  # a timeout is an OSError
         raise StudyError(
             f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s "
-            f"({str(error).strip() or type(error).__name__}); is it running (dask scheduler)?"
+            f"({_one_line(error) or type(error).__name__}); is it running (dask scheduler)?"
         ) from None
+    _await_workers(client, address, workers_timeout, notify, owned=True)
     return client, True
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Check, within ``timeout`` seconds in all, that a Dask scheduler answers at ``address``:
+    Dask's own handshake, then its ``identity``; raises :class:`StudyError` otherwise. Nothing
+    is left behind (no client whose clean-up fails later)."""
+    import asyncio
+
+    from distributed.comm import connect as comm_connect
+
+    async def ask():
+        comm = await comm_connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def refusal(why: str) -> StudyError:
+        return StudyError(
+            f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s ({why}); is it "
+            "running (dask scheduler)?"
+        )
+
+    try:
+        identity = asyncio.run(asyncio.wait_for(ask(), timeout))
+    except TimeoutError:
+        raise refusal("no answer in Dask's protocol: nothing is there, or something else "
+                      "that does not speak it") from None  # fmt: skip
+    except MemoryError:
+        raise refusal("something answers there, but not in Dask's protocol (its first bytes "
+                      "read as an impossible message size)") from None  # fmt: skip
+    except (OSError, ValueError, TypeError, EOFError, RuntimeError) as error:
+        raise refusal(_one_line(error) or type(error).__name__) from None
+    except Exception as error:  # a garbled answer fails inside Dask's decoders in many ways
+        raise refusal(f"an answer that is not Dask's: {type(error).__name__}: "
+                      f"{_one_line(error)}") from None  # fmt: skip
+    kind = identity.get("type") if isinstance(identity, dict) else None
+    if kind != "Scheduler":
+        raise refusal(f"it answers as a Dask {kind or 'peer'}, not a scheduler")
+
+
+def _await_workers(client, address: str, timeout: float, notify, *, owned=False) -> None:
+    """Wait up to ``timeout`` seconds for a first worker when the scheduler has none (telling
+    ``notify``); a :class:`StudyError` when none joins."""
+    try:
+        if client.nthreads():
+            return
+        if notify is not None:
+            notify(f"the Dask scheduler at {address} has no worker yet: waiting up to "
+                   f"{timeout:g} s for one (--scheduler-timeout)")  # fmt: skip
+        client.wait_for_workers(1, timeout=timeout)
+    except (TimeoutError, OSError) as error:
+        if owned:
+            close_quietly(client)
+        raise StudyError(
+            f"the Dask scheduler at {address} has no worker, and none joined within {timeout:g} "
+            f"s ({type(error).__name__}); start workers (dask worker {address}) or give "
+            "--scheduler-timeout more seconds"
+        ) from None
+
+
+def _one_line(error) -> str:
+    return " ".join(str(error).split())
+
+
+def close_quietly(client, timeout: float = 5.0) -> None:
+    """Close ``client`` within ``timeout`` seconds, whatever state its scheduler is in (gone,
+    killed): nothing is printed later by its clean-up."""
+    import contextlib
+
+    with contextlib.suppress(Exception):
+        client.close(timeout=timeout)
 
 
 def task_spec(plan: core.StudyPlan) -> dict:
@@ -163,11 +279,22 @@ def run_batches(plan: core.StudyPlan, client):
     distributed = _distributed()
     spec = task_spec(plan)
     session = uuid.uuid4().hex[:8]
+    lost = (distributed.CancelledError, distributed.comm.CommClosedError, OSError, TimeoutError)
     todo = enumerate(plan.batches())
     pending = {}
     finished = distributed.as_completed(loop=client.loop)
 
     def top_up():
+        try:
+            _top_up()
+        except lost as error:
+            raise StudyError(
+                f"lost the Dask scheduler ({type(error).__name__}: "
+                f"{_one_line(error) or 'its connection closed'}): the finished batches are "
+                "kept; rerun the same command to resume (without --scheduler it runs here)"
+            ) from None
+
+    def _top_up():
         window = max(2, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
         while len(pending) < window:
             b, pairs = next(todo, (None, None))
@@ -189,8 +316,18 @@ def run_batches(plan: core.StudyPlan, client):
                     f"batch {b} of the study killed every worker that ran it ({error}); "
                     "do the workers have enough memory for --batch-size runs?"
                 ) from None
+            except lost as error:
+                raise StudyError(
+                    f"lost the Dask scheduler during batch {b} ({type(error).__name__}: "
+                    f"{_one_line(error) or 'its connection closed'}): the finished batches "
+                    "are kept; rerun the same command to resume (without --scheduler it runs "
+                    "here)"
+                ) from None
             top_up()
             yield pairs, batch
     finally:
         if pending:
-            client.cancel(list(pending))
+            import contextlib
+
+            with contextlib.suppress(Exception):  # a scheduler that is gone cancels nothing
+                client.cancel(list(pending), asynchronous=False)

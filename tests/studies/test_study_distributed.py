@@ -224,3 +224,161 @@ def test_an_interrupted_distributed_cli_study_resumes_to_the_same_result(referen
     assert f"resuming {out}: " in result.output and "runs already done" in result.output
     assert len(list(batches.glob("batch-*.nc"))) == 5
     assert_same_study(load(out / "study.nc"), reference)
+
+
+# ------------------------------------------------------ odd addresses, no workers, a lost one
+NEUROCLI = "import sys; from neurorat.cli import main; main(sys.argv[1:], prog_name='neurorat')"
+
+
+def _cli_process(*args, timeout=120):
+    """The command line in a process of its own: what it prints at exit counts too."""
+    return subprocess.run([sys.executable, "-c", NEUROCLI, *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+
+
+@pytest.fixture
+def odd_server():
+    """Servers on 127.0.0.1 that are not Dask schedulers: a plain HTTP server (it waits for a
+    request line that never comes) and one that answers every connection like a web server."""
+    import http.server
+    import threading
+
+    servers = []
+
+    def web(answer: bytes | None):
+        if answer is None:
+            server = http.server.ThreadingHTTPServer(("127.0.0.1", 0),
+                                                     http.server.SimpleHTTPRequestHandler)  # fmt: skip
+            threading.Thread(target=server.serve_forever, daemon=True).start()
+            servers.append(server.shutdown)
+            return server.server_address[1]
+        listener = socket.socket()
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        stop = threading.Event()
+
+        def serve():
+            listener.settimeout(0.2)
+            while not stop.is_set():
+                try:
+                    conn, _ = listener.accept()
+                except OSError:
+                    continue
+                conn.sendall(answer)
+                threading.Timer(30, conn.close).start()
+
+        threading.Thread(target=serve, daemon=True).start()
+        servers.append(lambda: (stop.set(), listener.close()))
+        return listener.getsockname()[1]
+
+    yield web
+    for stop in servers:
+        stop()
+
+
+@pytest.mark.parametrize(
+    "answer, words",
+    [
+        (None, ["no answer in Dask's protocol"]),
+        (b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n", ["not in Dask's protocol"]),
+        (b"\xff" * 64, ["cannot reach the Dask scheduler"]),
+    ],
+)
+def test_something_else_at_the_address_is_refused_within_the_timeout(odd_server, answer, words,
+                                                                    tmp_path, monkeypatch):  # fmt: skip
+    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(dist, "CONNECT_TIMEOUT", 2.0)
+    port = odd_server(answer)
+    out = tmp_path / "never"
+    result = CliRunner().invoke(main, [*CLI, "--scheduler", f"tcp://127.0.0.1:{port}",
+                                       "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and "MemoryError" not in result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "within 2 s" in errors[0], result.output
+    for word in words:
+        assert word in errors[0], result.output
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("address", ["http://127.0.0.1:8787", "inproc://127.0.0.1/1/1",
+                                     "ucx://127.0.0.1:8786", "tls://127.0.0.1:8786"])  # fmt: skip
+def test_schemes_it_cannot_use_are_one_line_and_nothing_after(address, tmp_path):
+    result = _cli_process(*CLI, "--scheduler", address, "--out", tmp_path / "never")
+    assert result.returncode == 2, result.stderr
+    errors = [line for line in result.stderr.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and address in errors[0], result.stderr
+    assert "Exception ignored" not in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_a_scheduler_without_workers_is_waited_for_visibly_then_refused(tmp_path, monkeypatch):
+    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    port = _free_port()
+    empty = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
+                              "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    out = tmp_path / "never"
+    try:
+        deadline = time.monotonic() + 60
+        while True:  # until the scheduler listens
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert time.monotonic() < deadline and empty.poll() is None
+            time.sleep(0.1)
+        result = CliRunner().invoke(main, [*CLI, "--scheduler", f"tcp://127.0.0.1:{port}",
+                                           "--scheduler-timeout", "2", "--out", str(out)])  # fmt: skip
+    finally:
+        empty.kill()
+        empty.wait()
+    assert result.exit_code == 2, result.output
+    assert "has no worker yet: waiting up to 2 s" in result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "none joined within 2 s" in errors[0], result.output
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_a_scheduler_killed_mid_study_is_one_line_and_the_study_resumes_here(reference,
+                                                                           tmp_path):  # fmt: skip
+    """The scheduler dies with batches in flight: one line, the finished batches are kept, and
+    the same study run here (no --scheduler) resumes to the in-process result."""
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "NEURORAT_CORES": "1"}
+    scheduler = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port),
+                                  "--no-dashboard"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL, env=env)  # fmt: skip
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                               "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, env=env)  # fmt: skip
+    out, batches = tmp_path / "study", tmp_path / "study" / "batches"
+    try:
+        command = [sys.executable, "-c", NEUROCLI, *CLI, "--scheduler", address,
+                   "--scheduler-timeout", "120", "--out", str(out)]  # fmt: skip
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)  # fmt: skip
+        deadline = time.monotonic() + 300
+        while not list(batches.glob("batch-*.nc")):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.02)
+        scheduler.kill()
+        _, stderr = proc.communicate(timeout=300)
+    finally:
+        for process in (scheduler, worker):
+            process.kill()
+            process.wait()
+    kept = len(list(batches.glob("batch-*.nc")))
+    if kept == 5:
+        pytest.skip("the study finished before the scheduler was killed")
+    assert proc.returncode == 2, stderr
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "lost the Dask scheduler" in errors[0], stderr
+    assert "finished batches are kept" in errors[0]
+    result = CliRunner().invoke(main, [*CLI, "--out", str(out)])  # here, no scheduler
+    assert result.exit_code == 0, result.output
+    assert "runs already done" in result.output
+    assert_same_study(load(out / "study.nc"), reference)
