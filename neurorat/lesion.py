@@ -218,13 +218,17 @@ def ascii_float(text: str) -> float:
 
 
 def _split_terms(spec: str) -> list[str]:
-    """Split at '+', except a '+' that is a sign inside a number (``=+0.5``, ``1e+3``)."""
+    """Split at '+', except a '+' that is a sign inside a number (``=+0.5``, ``@+1:2``,
+    ``1e+3``): a '+' after '=', '@' or ':' is a sign only when a number follows it, so that an
+    open window ends a term (``stn@1:+amygdala`` is ``stn@1:`` and ``amygdala``)."""
     parts, current = [], ""
     for i, ch in enumerate(spec):
         prev = spec[i - 1] if i else ""
         before = spec[i - 2] if i > 1 else ""
+        after = spec[i + 1 : i + 2]
         exponent = prev in "eE" and (before in "0123456789." and before != "")
-        if ch == "+" and prev not in "=@:" and not exponent and current.strip():
+        sign = prev in "=@:" and prev != "" and after != "" and after in "0123456789. "
+        if ch == "+" and not sign and not exponent and current.strip():
             parts.append(current)
             current = ""
         else:
