@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from neurorat._finite import EXIT_STATUS, FiniteWatch, NonFiniteError
 from neurorat.agent.brain import BrainConfig, brain_parameters
-from neurorat.agent.interactions import check_together
 from neurorat.cli import main
 from neurorat.experiments.plus_maze import PlusMazeExperiment
 from neurorat.parameters import ParameterError
 from neurorat.recording import load
 from neurorat.studies import store
+
+EXIT_STATUS = 3  # neurorat._finite.EXIT_STATUS: a run whose state turned non-finite
 
 
 def cli(*args, **kwargs):
@@ -53,6 +53,8 @@ def test_control_dt_on_brax_is_a_whole_number_of_physics_steps(tmp_path):
                  "--out", out)  # fmt: skip
     assert result.exit_code == 2 and "5 ms physics steps" in result.output, result.output
     assert not out.exists()
+    from neurorat.agent.interactions import check_together
+
     check_together(BrainConfig(control_dt=0.05), "brax")
     check_together(BrainConfig(control_dt=0.0123), "kinematic")
     with pytest.raises(ParameterError, match="spiking steps"):
@@ -76,6 +78,8 @@ def test_top_speed_is_the_robots():
 
 # ------------------------------------------------------------------- the watch, numerically
 def test_the_watch_names_the_first_non_finite_variable_and_step():
+    from neurorat._finite import FiniteWatch, NonFiniteError
+
     watch = FiniteWatch(3, 0.05, real=2, stop=False)
     x = np.zeros((3, 10, 2), np.float32)
     y = np.zeros((3, 10), np.float32)
@@ -162,3 +166,9 @@ def test_a_diverging_run_of_a_study_is_a_failed_run_never_numbers(tmp_path, monk
     assert again.exit_code == EXIT_STATUS and "nothing to run" in again.output
     manifest = json.loads((out / "manifest.json").read_text())
     assert sorted(manifest["conditions"]) == ["sham", "stn"]
+
+
+def test_the_exit_status_is_the_documented_one():
+    from neurorat._finite import EXIT_STATUS as documented
+
+    assert documented == EXIT_STATUS
