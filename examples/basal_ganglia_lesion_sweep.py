@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 import neurorat as nr  # noqa: E402
 from neurorat.analysis.selection import efficiency, resting_level  # noqa: E402
-from neurorat.experiments.selection import standard_schedule  # noqa: E402
+from neurorat.experiments.selection.experiment import standard_schedule  # noqa: E402
 from neurorat.models.gpr import basal_ganglia  # noqa: E402
 
 
@@ -46,6 +46,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--small", action="store_true", default=bool(os.environ.get("SMALL")))
     parser.add_argument("--out", type=Path, default=Path("out/bg_sweep"))
     args = parser.parse_args(argv)
+    from neurorat import enable_compilation_cache
+
+    enable_compilation_cache()  # a second run skips most compiling ($NEURORAT_JAX_CACHE)
     n, phase_duration = (4, 0.3) if args.small else (11, 1.0)
     args.out.mkdir(parents=True, exist_ok=True)
 

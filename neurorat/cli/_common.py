@@ -109,10 +109,40 @@ def kept_files(out, written) -> str:
 
 
 def jax_setup() -> None:
-    """Switch on JAX's persistent compilation cache (a second run skips most compiling)."""
-    from neurorat.runtime.cache import enable_compilation_cache
+    """Switch on JAX's persistent compilation cache (a second run skips most compiling); call
+    it before the command writes anything. A ``NEURORAT_JAX_CACHE`` that cannot be used (a
+    file, a path under a file, a folder that cannot be made) is a usage error (exit 2); an
+    unusable default folder only costs time (a warning)."""
+    from neurorat.runtime.cache import CacheError, chosen, enable_compilation_cache
 
     try:
         enable_compilation_cache()
-    except OSError as error:  # an unwritable cache folder only costs time
+    except CacheError as error:
+        if chosen():
+            raise click.UsageError(f"{error} (set NEURORAT_JAX_CACHE to a folder, or to "
+                                   "'off')") from None  # fmt: skip
         click.echo(f"warning: no JAX compilation cache: {error}", err=True)
+
+
+class Diverged(click.ClickException):
+    """A run whose state turned non-finite (:class:`neurorat.runtime.finite.NonFiniteError`): one line
+    naming the first non-finite variable and the time, exit status
+    :data:`neurorat.runtime.finite.EXIT_STATUS` (3)."""
+
+    exit_code = 3
+
+    def __init__(self, error, out=None):
+        from neurorat.cli._output import MANIFEST
+
+        kept = ""
+        if out is not None:
+            left = [p.name for p in out.iterdir() if not p.name.startswith(".")]
+            if left == [MANIFEST]:  # nothing but the folder's manifest: leave no trace
+                (out / MANIFEST).unlink(missing_ok=True)
+                kept = "; nothing was written"
+            else:
+                kept = f"; nothing new was written to {out}"
+        super().__init__(
+            f"the run diverged: {error.failure.reason}{kept}. A parameter (--set) or lesion may "
+            "make the model unstable: see the ranges in docs/brain.md"
+        )

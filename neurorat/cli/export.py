@@ -17,7 +17,7 @@ from pathlib import Path
 import click
 
 from neurorat.cli._common import SEED, interruptible, kept_files
-from neurorat.cli._output import check_output_file, prepare_output
+from neurorat.cli._output import OutputPath, check_output_file, prepare_output
 
 FORMATS = ("nwb",)
 """The formats ``--format`` may name."""
@@ -27,9 +27,9 @@ FORMATS = ("nwb",)
 @click.argument("recording", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--format", "fmt", default="nwb", show_default=True, metavar="FORMAT",
               help="Format to write: nwb (Neurodata Without Borders 2, one file per run).")  # fmt: skip
-@click.option("--out", type=click.Path(path_type=Path), default=None,
+@click.option("--out", type=OutputPath(path_type=Path), default=None,
               help="A .nwb file (a recording of one run), or a folder for one file per run.")  # fmt: skip
-@click.option("--dandi", "dandiset", type=click.Path(path_type=Path), default=None,
+@click.option("--dandi", "dandiset", type=OutputPath(path_type=Path), default=None,
               metavar="DIR", help="Write the files as a DANDI-organised Dandiset in DIR "
               "(dandiset.yaml, sub-<subject>/sub-<subject>_ses-<session>_<modality>.nwb, "
               "arranged by `dandi organize`), which `dandi validate DIR` checks; a rat's "

@@ -17,6 +17,7 @@ from pathlib import Path
 import click
 
 from neurorat._core.atomic import atomic_path
+from neurorat.cli._output import OutputPath
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS, STAGES
 
 KEY_PANELS_PER_ROW = 3
@@ -81,7 +82,7 @@ def _parse_seeds(ctx, param, value):
     help="Also keep every run's recording in study.nc (about 11 MB per plus-maze run).",
 )
 @click.option(
-    "--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="Output folder."
+    "--out", type=OutputPath(file_okay=False, path_type=Path), required=True, help="Output folder."
 )
 @click.option(
     "--scheduler",
@@ -90,6 +91,15 @@ def _parse_seeds(ctx, param, value):
     help="Run the batches on a Dask cluster: its scheduler's address, e.g. "
     "tcp://127.0.0.1:8786 (needs neurorat[distributed]; see docs/scaling.md). This process "
     "still writes every file, so the study is the same and resumes alike.",
+)
+@click.option(
+    "--scheduler-timeout",
+    type=click.FloatRange(1.0, 7 * 24 * 3600.0),
+    default=60.0,
+    show_default=True,
+    metavar="SECONDS",
+    help="With --scheduler: how long to wait for a first worker when the scheduler has none "
+    "(a message says it waits; then the study is refused).",
 )
 @click.option(
     "--neurons",
@@ -120,7 +130,8 @@ def _parse_seeds(ctx, param, value):
 @click.option("--quiet", is_flag=True, hidden=True, help="No progress bar.")
 @click.pass_context
 def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           neurons, neurons_per_channel, steps_per_stage, resamples, yes, quiet):  # fmt: skip
+           scheduler_timeout, neurons, neurons_per_channel, steps_per_stage, resamples, yes,
+           quiet):  # fmt: skip
     """Run a lesion study: every --condition x --seeds animals of the protocol, as vmapped
     batches; write OUT/study.nc, OUT/summary.csv and OUT/study.png and print the summary
     (mean, 95% bootstrap CI, Hedges' g and permutation p-value against sham). Rerun the same
@@ -139,7 +150,7 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
             brain = _brain_options(ctx, protocol, neurons, neurons_per_channel)
             ds, plan = _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out,
                               scheduler, steps_per_stage, resamples, yes, quiet,
-                              brain=brain)  # fmt: skip
+                              brain=brain, scheduler_timeout=scheduler_timeout)  # fmt: skip
             _interrupt.check()
             written = [out / "study.nc"]
             written += _summarise(ds, plan, out, resamples)
@@ -153,6 +164,29 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
             click.echo(f"interrupted: {hint}", err=True)
             ctx.exit(_interrupt.exit_code(error))
     click.echo("wrote " + ", ".join(str(p) for p in written))
+    report_failures(ctx, ds)
+
+
+def report_failures(ctx, ds) -> None:
+    """Name every failed run of the study (:mod:`neurorat.studies.failures`) and exit with
+    status 3 after everything is written; nothing when every run finished."""
+    from neurorat.runtime.finite import EXIT_STATUS
+    from neurorat.studies.failures import failures
+
+    failed = failures(ds)
+    if not failed:
+        return
+    click.echo(
+        f"{len(failed)} of {ds.sizes['condition'] * ds.sizes['seed']} runs failed: their state "
+        "turned non-finite, so they are recorded as failed (variable 'failure' of study.nc) and "
+        "left out of every statistic:",
+        err=True,
+    )
+    for condition, seed, reason in failed[:20]:
+        click.echo(f"  {condition} / seed {seed}: {reason}", err=True)
+    if len(failed) > 20:
+        click.echo(f"  ... and {len(failed) - 20} more", err=True)
+    ctx.exit(EXIT_STATUS)
 
 
 def _brain_options(ctx, protocol, neurons, neurons_per_channel) -> dict:
@@ -174,15 +208,20 @@ def _brain_options(ctx, protocol, neurons, neurons_per_channel) -> dict:
 
 
 def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None):  # fmt: skip
+           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None,
+           scheduler_timeout=None):  # fmt: skip
     """Plan, check, size and run the study (every refusal before any work); ``command`` names
     the command whose results ``out`` holds (``neurorat replicate`` runs its study here too);
     ``brain``: the plus-maze study's brain options (``{"neurons": "lif"}``)."""
     from neurorat.cli._common import jax_setup
-    from neurorat.cli._output import MANIFEST, prepare_output
+    from neurorat.cli._output import MANIFEST, hold_output, prepare_output
     from neurorat.lesion import LesionError
     from neurorat.studies import StudyError, plan_study, run_study
 
+    existed = out.exists()
+    jax_setup()  # a bad NEURORAT_JAX_CACHE is refused before anything is written
+    # one writer per study folder, from reading its manifest to writing study.nc
+    hold_output(out, f"'neurorat {command}' study")
     options = None
     if steps_per_stage is not None:
         if protocol == "selection":
@@ -202,14 +241,14 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         raise click.UsageError(str(error), ctx=ctx) from None
     client = None
     if scheduler is not None:  # reach the cluster before anything is written
-        from neurorat.studies.distributed import connect
+        from neurorat.studies.distributed import close_quietly, connect
 
-        try:
-            client, _ = connect(scheduler)
+        try:  # quiet: the command says in one line what went wrong with the cluster
+            client, _ = connect(scheduler, workers_timeout=scheduler_timeout, quiet=True,
+                                notify=lambda text: click.echo(text, err=True))  # fmt: skip
         except StudyError as error:
             raise click.BadParameter(str(error), ctx=ctx, param_hint="'--scheduler'") from None
-        ctx.call_on_close(client.close)
-    existed = out.exists()
+        ctx.call_on_close(lambda: close_quietly(client))
     prepare_output(out, command, {
         "protocol": protocol, "conditions": list(conditions), "seeds": seeds_text(plan.seeds),
         "physics": physics, "batch_size": batch_size, "record": record,
@@ -229,7 +268,6 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
                 out.rmdir()
         raise click.UsageError(plan.refusal(problems), ctx=ctx)
     click.echo(plan.describe())
-    jax_setup()
     try:
         from neurorat.runtime.progress import NoProgressMeter, TqdmProgressMeter
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import click
 
+from neurorat.cli._output import OutputPath
 from neurorat.cli.lesion import MAX_HOURS, _parse_seeds
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS
 
@@ -40,7 +41,7 @@ DEFAULT_OUT = "out/replication-{physics}"
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=OutputPath(file_okay=False, path_type=Path),
     default=None,
     help="Output folder [default: out/replication-PHYSICS].",
 )
@@ -91,6 +92,9 @@ def replicate(ctx, physics, seeds, out, sham_only, batch_size, yes, steps_per_st
                        command="replicate")  # fmt: skip
         written = [out / "study.nc", *_write_table(ds, out, resamples)]
     click.echo("wrote " + ", ".join(str(p) for p in written))
+    from neurorat.cli.lesion import report_failures
+
+    report_failures(ctx, ds)
 
 
 def _conditions(steps_per_stage: int | None, sham_only: bool) -> list[str]:

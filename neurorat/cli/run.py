@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from neurorat.cli._common import SEED, interruptible, jax_setup, kept_files, parse_lesions
-from neurorat.cli._output import prepare_output
+from neurorat.cli._output import OutputPath, prepare_output
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS, PRETRAINING, RECALL
 
 PROTOCOLS = ("plus-maze", "plus_maze")
@@ -47,7 +47,7 @@ PROTOCOLS = ("plus-maze", "plus_maze")
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=OutputPath(file_okay=False, path_type=Path),
     required=True,
     help="Folder to write recording.nc, metrics.json and the figures into (created if "
     "missing; a folder holding another command's results is refused).",
@@ -73,10 +73,10 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
         protocol_ = PlusMazeProtocol()
         if steps_per_stage is not None:
             protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
-        parameters = _parameters(settings)
+        parameters = _parameters(settings, physics)
         lesion = _lesion(lesions, parameters, protocol_.total)
-        prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         jax_setup()
+        prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
         from neurorat.experiments.plus_maze.plots import save_figures
         from neurorat.recordings.netcdf import write_json
@@ -100,15 +100,21 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
     )
 
 
-def _parameters(settings) -> dict:
-    """The ``--set`` options as checked parameter settings (a usage error names the bad one)."""
+def _parameters(settings, physics: str) -> dict:
+    """The ``--set`` options as checked parameter settings, each in its range and together
+    (:func:`neurorat.models.rat.interactions.check_together`); a usage error names the bad one."""
     from neurorat.models.rat.brain import brain_parameters
+    from neurorat.models.rat.conditions import configured
+    from neurorat.models.rat.config import BrainConfig
+    from neurorat.models.rat.interactions import check_together
     from neurorat.parameters import ParameterError
 
     try:
-        return brain_parameters().parse_all(settings)
+        parameters = brain_parameters().parse_all(settings)
+        check_together(configured(BrainConfig(), parameters), physics)
     except ParameterError as error:
         raise click.BadParameter(str(error), param_hint="'--set'") from None
+    return parameters
 
 
 def _lesion(specs, parameters: dict, steps: int):
@@ -138,8 +144,10 @@ def _simulate(experiment, seed, lesion, path):
     """The closed-loop run, its recording streamed to ``path`` chunk by chunk (the Dataset
     returned reads it lazily); a lesion the run refuses (a window outside it) is a usage
     error."""
+    from neurorat.cli._common import Diverged
     from neurorat.lesion import LesionError
     from neurorat.runtime import interrupt as _interrupt
+    from neurorat.runtime.finite import NonFiniteError
     from neurorat.runtime.progress import TqdmProgressMeter
     from neurorat.runtime.recording import Recording
 
@@ -147,6 +155,8 @@ def _simulate(experiment, seed, lesion, path):
         ds = experiment.run(seed, lesion, recording=Recording(file=path), meter=TqdmProgressMeter())
     except LesionError as error:
         raise click.BadParameter(str(error), param_hint="'--lesion'") from None
+    except NonFiniteError as error:  # stopped at the chunk where it turned non-finite: exit 3
+        raise Diverged(error, Path(path).parent) from None
     _interrupt.check()  # a signal swallowed inside XLA stops the command before it writes
     return ds
 

@@ -166,6 +166,7 @@ def run(
     note: Callable[[int], str] | None = None,
     spool=None,
     chunk_steps: int | None = None,
+    watch: Callable | None = None,
 ):
     """Run ``program`` for ``steps`` steps from ``carry`` with ``params``; returns the final
     carry and the records (name -> NumPy array, the chunks joined along time; with ``spool``, a
@@ -182,7 +183,9 @@ def run(
     run before starts with its first group alone, so that its program compiles (or loads) once,
     not on every thread at the same time. The final carry of grouped lanes is a pytree with the
     lanes first. ``chunk_steps``: the program's own chunk length where the recording gives
-    none."""
+    none. ``watch(begin, stop, carries, records)`` looks at each chunk as it finishes (the
+    carries of every group of lanes, the records kept) and may stop the run by raising
+    (:class:`~neurorat.runtime.finite.FiniteWatch`: a lane's state turned non-finite)."""
     recording = Recording() if recording is None else recording
     meter = check_meter(meter)
     steps = int(steps)
@@ -194,7 +197,7 @@ def run(
     try:
         carries, pieces = scan_in_chunks(
             chunks, chunks.carries, steps, recording.chunk(steps, _shows(meter), chunk_steps),
-            meter=meter, what=what or program.name, note=note, keep=keep,
+            meter=meter, what=what or program.name, note=note, keep=keep, watch=watch,
         )  # fmt: skip
     finally:
         chunks.close()

@@ -401,6 +401,7 @@ def plan_study(
         out = Path(out)
         if out.exists() and not out.is_dir():
             raise StudyError(f"--out {out} is a file, not a folder")
+        store.check_outputs(out)
         existing = store.read_manifest(out) if out.is_dir() else None
     if seeds is None and existing is not None:
         seed_list = store.decode_seeds(existing.get("seeds"), out / store.MANIFEST)
@@ -506,7 +507,8 @@ def run_study(plan: StudyPlan, *, meter: ProgressMeter | None = None,
 
         client, owned = distributed.connect(scheduler)
     try:
-        return _run(plan, check_meter(meter), client)
+        with store.writing(plan.out):  # one writer per folder (a second is refused at once)
+            return _run(plan, check_meter(meter), client)
     finally:
         if owned:
             client.close()
@@ -521,7 +523,7 @@ def _run(plan: StudyPlan, meter: ProgressMeter, client) -> xr.Dataset:
     memory = {}
     if plan.out is not None:
         store.remove_stale_temporaries(plan.out)
-        store.write_manifest(plan.out, plan.manifest)
+        store.write_manifest(plan.out, store.current_manifest(plan.out, plan.manifest))
     bar = meter.start(plan.n_todo, f"{proto.name} study", unit="run")
     if client is None:
         finished = _local_batches(plan, meter)

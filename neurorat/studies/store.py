@@ -24,9 +24,13 @@ import numpy as np
 import xarray as xr
 
 from neurorat.recordings.netcdf import load, save, write_json
+from neurorat.studies import identity
 from neurorat.studies.protocols import StudyError
 
-FORMAT = "neurorat-study/1"
+FORMAT = "neurorat-study/2"
+LEGACY_FORMATS = ("neurorat-study/1",)
+"""Manifest formats this version resumes (their condition keys are upgraded: see
+:mod:`neurorat.studies.identity`)."""
 MANIFEST = "manifest.json"
 BATCHES = "batches"
 RESULT = "study.nc"
@@ -35,8 +39,9 @@ FIXED = ("format", "protocol", "physics", "parameters", "record")
 
 
 def lesion_key(lesion) -> str:
-    """An exact, hashable identity of a lesion (its terms with full-precision numbers)."""
-    return json.dumps([[t.target, t.value, t.start, t.stop, t.unit] for t in lesion.terms])
+    """A run's condition identity in the store: every field of every term
+    (:func:`neurorat.studies.identity.condition_key`)."""
+    return identity.condition_key(lesion)
 
 
 class SeedChain(Sequence):
@@ -186,12 +191,44 @@ def read_manifest(out: Path) -> dict | None:
             manifest = json.load(handle)
     except (OSError, ValueError) as error:
         raise StudyError(f"cannot read {path}: {error}") from None
-    if manifest.get("format") != FORMAT:
+    if not isinstance(manifest, dict) or manifest.get("format") not in (FORMAT, *LEGACY_FORMATS):
+        found = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
         raise StudyError(
-            f"{path} is not a neurorat study manifest (format {manifest.get('format')!r}, "
+            f"{path} is not a neurorat study manifest (format {found!r}, "
             f"expected {FORMAT!r}); use a new output folder"
         )
+    from neurorat.studies.schema import validate_manifest
+
+    validate_manifest(manifest, path, keys=manifest["format"] == FORMAT)
+    if manifest["format"] in LEGACY_FORMATS:
+        manifest = _upgrade_manifest(manifest, path)
     return manifest
+
+
+def _upgrade_manifest(manifest: dict, path: Path) -> dict:
+    """A legacy manifest with its condition keys rebuilt as :func:`lesion_key` makes them."""
+    conditions = manifest.get("conditions")
+    if not isinstance(conditions, dict):
+        raise StudyError(f"cannot read the conditions of {path}: {conditions!r}")
+    upgraded = {}
+    for name, entry in conditions.items():
+        try:
+            key = identity.upgrade_legacy_key(entry["key"], entry["lesion"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise StudyError(f"cannot read condition {name!r} of {path}: {error}") from None
+        upgraded[name] = {**entry, "key": key}
+    return {**manifest, "format": FORMAT, "conditions": upgraded}
+
+
+def run_keys(ds: xr.Dataset) -> list[str]:
+    """The condition keys of a batch file's runs; a batch written before
+    :data:`~neurorat.studies.identity.IDENTITY` has its legacy keys upgraded (from its
+    ``lesion`` coordinate)."""
+    keys = [str(k) for k in ds.lesion_key.values]
+    if ds.attrs.get("condition_identity") == identity.IDENTITY:
+        return keys
+    return [identity.upgrade_legacy_key(key, str(text))
+            for key, text in zip(keys, ds.lesion.values, strict=True)]  # fmt: skip
 
 
 def _normal(value):
@@ -245,6 +282,38 @@ def merge_manifest(existing: dict | None, new: dict, out: Path) -> dict:
     return {**existing, "conditions": conditions, "seeds": encode_seeds(seeds)}
 
 
+def writing(out):
+    """The lock of the study folder ``out`` for the block (:func:`neurorat._core.lock.folder_lock`;
+    a no-op without ``out``): a second writer is refused at once with :class:`StudyError`
+    naming the process that holds it."""
+    import contextlib
+
+    from neurorat._core.lock import FolderBusy, folder_lock
+
+    if out is None:
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def held():
+        try:
+            lock = folder_lock(out, "study")
+            lock.__enter__()
+        except FolderBusy as error:
+            raise StudyError(str(error)) from None
+        try:
+            yield
+        finally:
+            lock.__exit__(None, None, None)
+
+    return held()
+
+
+def current_manifest(out: Path, planned: dict) -> dict:
+    """``planned`` (a plan's manifest) merged with the manifest in ``out`` as it is now, read
+    under the folder's lock: entries another study added since the plan was made are kept."""
+    return merge_manifest(read_manifest(out), planned, out)
+
+
 def write_manifest(out: Path, manifest: dict) -> Path:
     """Write the manifest atomically."""
     return write_json(manifest, Path(out) / MANIFEST)
@@ -270,9 +339,12 @@ def batch_files(out: Path) -> list[Path]:
 def batch_dataset(pairs, results, metric_names) -> xr.Dataset:
     """One batch's runs as a Dataset over ``run``: coords ``lesion_key``, ``lesion``, ``seed``;
     one variable per metric; per-run arrays; recordings (``rec_*``) when present."""
+    from neurorat.studies.failures import FAILURE
+
     data = {}
     for name in metric_names:
         data[name] = ("run", np.asarray([r["metrics"][name] for r in results]))
+    data[FAILURE] = ("run", np.asarray([str(r.get(FAILURE, "")) for r in results], dtype=object))
     for name, (dims, _) in results[0]["extra"].items():
         data[name] = (("run", *dims), np.stack([r["extra"][name][1] for r in results]))
     coords = {
@@ -280,7 +352,7 @@ def batch_dataset(pairs, results, metric_names) -> xr.Dataset:
         "lesion": ("run", [str(lesion) for lesion, _ in pairs]),
         "seed": ("run", [int(seed) for _, seed in pairs]),
     }
-    ds = xr.Dataset(data, coords=coords)
+    ds = xr.Dataset(data, coords=coords, attrs={"condition_identity": identity.IDENTITY})
     recordings = [r["recording"] for r in results]
     if recordings[0] is not None:
         rec = xr.concat(recordings, dim="run", coords="minimal", compat="override")
@@ -300,6 +372,7 @@ def write_batch(out: Path, ds: xr.Dataset) -> Path:
 def read_batches(out: Path) -> dict:
     """Every finished run in ``out``: ``(lesion_key, seed) -> (batch Dataset, run index)``."""
     from neurorat.runtime import interrupt as _interrupt
+    from neurorat.studies.failures import FAILURE
 
     runs = {}
     for path in batch_files(out):
@@ -309,25 +382,46 @@ def read_batches(out: Path) -> dict:
         except Exception as error:  # a damaged file names itself
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
                              "runs") from None  # fmt: skip
-        for i, (key, seed) in enumerate(zip(ds.lesion_key.values, ds.seed.values, strict=True)):
-            runs.setdefault((str(key), int(seed)), (ds, i))
+        if FAILURE not in ds:  # written before failed runs were recorded: none failed
+            ds[FAILURE] = ("run", np.full(ds.sizes["run"], "", dtype=object))
+        for i, (key, seed) in enumerate(zip(run_keys(ds), ds.seed.values, strict=True)):
+            runs.setdefault((key, int(seed)), (ds, i))
     return runs
 
 
 def done_keys(out: Path) -> set:
-    """``(lesion_key, seed)`` of the finished runs in ``out`` (reads only the coordinates)."""
+    """``(lesion_key, seed)`` of the finished runs in ``out``. Every batch file is read whole,
+    so that a damaged one (its checksums fail) is refused before any work, naming the file and
+    the variable, not found only when the study is assembled."""
+    from neurorat.recordings.netcdf import open_checked, verify
+    from neurorat.runtime import interrupt as _interrupt
+
     keys = set()
     for path in batch_files(out):
+        _interrupt.check()
         try:
-            with xr.open_dataset(path) as ds:
-                keys.update(
-                    (str(k), int(s))
-                    for k, s in zip(ds.lesion_key.values, ds.seed.values, strict=True)
-                )
+            with open_checked(path) as ds:
+                verify(ds, path)
+                keys.update((k, int(s)) for k, s in zip(run_keys(ds), ds.seed.values,
+                                                        strict=True))  # fmt: skip
         except Exception as error:
             raise StudyError(f"cannot read batch file {path}: {error}; delete it to rerun its "
                              "runs") from None  # fmt: skip
     return keys
+
+
+def check_outputs(out: Path) -> None:
+    """Refuse (:class:`StudyError`), before any work, a study folder where ``study.nc`` or the
+    manifest is a folder, or ``batches`` a file: writing them would fail after the work."""
+    out = Path(out)
+    for name, folder in ((RESULT, False), (MANIFEST, False), (BATCHES, True)):
+        path = out / name
+        if path.exists() and path.is_dir() != folder:
+            kind = "a file" if folder else "a folder"
+            raise StudyError(
+                f"{path} is {kind}, where the study writes {'its batches' if folder else 'a file'}"
+                "; move it away first"
+            )
 
 
 def result_path(out: Path) -> Path:

@@ -38,6 +38,7 @@ from neurorat.models.rat.conditions import brain_parameters, configured
 from neurorat.models.rat.modes import MODE_LABELS
 from neurorat.recordings.netcdf import json_attr, provenance
 from neurorat.runtime.export import Unstable, fingerprint
+from neurorat.runtime.finite import FiniteWatch
 from neurorat.runtime.kernels import carry_bytes
 from neurorat.runtime.lanes import ONE_KERNEL_LANES, HostLanes, lane_groups, padded_lanes
 from neurorat.runtime.loop import LANES, Program
@@ -212,6 +213,7 @@ class PlusMazeExperiment:
         meter: ProgressMeter | None = None,
         entries: int | None = None,
         spool=None,
+        failures: list | None = None,
     ) -> dict:
         """Run (lesion, seed) ``pairs`` as one vmapped batch; step records and the final place
         map as numpy arrays with a leading pair axis. ``recording`` says what to record (default
@@ -226,6 +228,11 @@ class PlusMazeExperiment:
         (:func:`~neurorat.runtime.lanes.lane_groups`), padded likewise: every run gives
         bit-identical results whatever else is in its batch, so a study equals its runs done
         alone.
+
+        A lane whose state turns non-finite (:mod:`neurorat.runtime.finite`) stops the batch at
+        the end of that chunk with :class:`~neurorat.runtime.finite.NonFiniteError`; with
+        ``failures`` (a list) the batch runs on instead and the list receives each pair's
+        failure (a :class:`~neurorat.runtime.finite.Failure`, or None).
         """
         recording = Recording(variables=METRICS) if recording is None else recording
         names = self.recorded(recording)
@@ -245,11 +252,15 @@ class PlusMazeExperiment:
         def stage(stop):
             return STAGES[int(self.protocol.stage_of(stop - 1))]
 
+        watch = FiniteWatch(len(padded), self.env.control_dt, real=n, stop=failures is None,
+                            roots=("environment", "brain"), every=recording.every)  # fmt: skip
         final, records = run_program(
             program, params, carry, self.protocol.total, recording=recording, meter=meter,
             groups=groups, what="plus maze", note=stage, spool=spool,
-            chunk_steps=DEFAULT_CHUNK_STEPS,
+            chunk_steps=DEFAULT_CHUNK_STEPS, watch=watch,
         )  # fmt: skip
+        if failures is not None:
+            failures.extend(watch.failures[:n])
         records |= self._final_records(final)
         return {k: v[:n] for k, v in records.items()}
 

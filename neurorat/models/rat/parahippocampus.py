@@ -47,13 +47,13 @@ class ParahippocampalParams:
     cells' tuning width is in its units)."""
 
     size_gain: float = field(
-        10.0, low=0.0, units="1/rad",
+        10.0, low=0.0, high=100.0, units="1/rad",
         doc="weight of landmark apparent size against the angle code in the place configuration "
         "(brain.place_code='landmarks')",
         source="our choice: a 0.1 rad landmark counts as much as 1 rad of separation",
     )  # fmt: skip
     object_gain: float = field(
-        0.3, positive=True,
+        0.3, low=0.001, high=100.0,
         doc="scale of the landmark-object angle code (brain.place_code='objects'), against the "
         "place cells' tuning width",
         source="our choice (development seeds 0-7): at 1.0 the map fills all 128 place-cell "
