@@ -13,7 +13,6 @@ import pytest
 from click.testing import CliRunner
 
 from neurorat.cli import main
-from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 from neurorat.models.rat.brain import BrainConfig, brain_parameters
 from neurorat.parameters import ParameterError
 from neurorat.recordings.netcdf import load
