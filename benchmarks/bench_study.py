@@ -48,7 +48,7 @@ def main() -> None:
     jax.config.update("jax_platform_name", args.device)
 
     from neurorat.experiments.plus_maze.experiment import PlusMazeProtocol
-    from neurorat.studies import core, study
+    from neurorat.studies import batch, study
     from neurorat.studies.protocols import _plus_maze_experiment
 
     if args.steps_per_stage:
@@ -67,7 +67,7 @@ def main() -> None:
         return
 
     batch_times = []
-    real = core._run_batch
+    real = batch._run_batch
 
     def timed(*a, **k):
         t0 = time.perf_counter()
@@ -75,12 +75,12 @@ def main() -> None:
         batch_times.append(time.perf_counter() - t0)
         return out
 
-    core._run_batch = timed
+    batch._run_batch = timed
     t0 = time.perf_counter()
     study("plus_maze", CONDITIONS, args.seeds, batch_size=args.batch_size,
           protocol_options=options)  # fmt: skip
     t_study = time.perf_counter() - t0
-    core._run_batch = real
+    batch._run_batch = real
     lanes = min(args.batch_size, n_runs)
     steady = sum(batch_times[1:])
     steady_runs = (len(batch_times) - 1) * lanes

@@ -76,7 +76,7 @@ def timed(owner, name: str, totals: dict):
 def measure(seeds, options, batch_size, way) -> dict:
     """One timed study (``way``: ``"arrays"``, the current batch, or ``"dataset"``)."""
     from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
-    from neurorat.studies import core, study
+    from neurorat.studies import batch, study
     from neurorat.studies.protocols import PlusMazeStudy
 
     totals: dict = {}
@@ -84,7 +84,7 @@ def measure(seeds, options, batch_size, way) -> dict:
     if way == "dataset":
         PlusMazeStudy.run_batch = dataset_run_batch
     try:
-        with timed(PlusMazeExperiment, "run_pairs", totals), timed(core, "_run_batch", totals):
+        with timed(PlusMazeExperiment, "run_pairs", totals), timed(batch, "_run_batch", totals):
             start = time.perf_counter()
             study("plus_maze", CONDITIONS, seeds, protocol_options=options,
                   batch_size=batch_size)  # fmt: skip

@@ -25,7 +25,7 @@ from neurorat.experiments.selection import experiment as selection_module
 from neurorat.lesion import check_windows
 from neurorat.models.gpr import basal_ganglia
 from neurorat.populations import LeakyIntegrator, Ramp
-from neurorat.studies.core import normalise_seeds
+from neurorat.studies.conditions import normalise_seeds
 from neurorat.studies.protocols import StudyError
 
 simulate_module = importlib.import_module("neurorat.runtime.simulation")

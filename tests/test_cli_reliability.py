@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from neurorat.cli import main
-from neurorat.studies import StudyError, core, study
+from neurorat.studies import StudyError, batch, study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,7 +71,7 @@ def holder(tmp_path):
 
 
 def test_a_second_writer_is_refused_at_once_naming_the_holder(tmp_path, holder, monkeypatch):
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     out = tmp_path / "busy"
     process = holder(out)
     commands = [
@@ -84,7 +84,7 @@ def test_a_second_writer_is_refused_at_once_naming_the_holder(tmp_path, holder, 
         error = assert_refused(cli(*args, "--out", out), "is in use by", f"pid {process.pid}")
         assert "wait for it to finish" in error
     with pytest.raises(StudyError, match=f"is in use by .*pid {process.pid}"):
-        study("selection", ["sham"], 2, out=out, progress=False)
+        study("selection", ["sham"], 2, out=out)
     assert sorted(p.name for p in out.iterdir()) == [".neurorat.lock"]  # nothing else written
 
 
@@ -320,7 +320,7 @@ def test_a_hand_edited_manifest_is_refused_with_one_line(selection_study, monkey
     manifest = json.loads((out / "manifest.json").read_text())
     edit(manifest)
     (out / "manifest.json").write_text(json.dumps(manifest))
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     assert_refused(cli(*args), "manifest.json", message)
 
 
@@ -336,5 +336,5 @@ def test_an_output_replaced_by_a_folder_is_refused_before_the_work(selection_stu
     out, args = selection_study
     (out / name).unlink()
     (out / name).mkdir()
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     assert_refused(cli(*args, "--condition", "gpe"), name, "is a folder")

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 from neurorat.cli import main
 from neurorat.recordings import netcdf as records_module
 from neurorat.recordings.netcdf import load, save
-from neurorat.studies import core, store
+from neurorat.studies import batch, store
 
 
 def cli(*args):
@@ -139,10 +139,10 @@ def test_a_damaged_batch_is_refused_on_resume_before_any_work(tmp_path, monkeypa
             "--out", out]  # fmt: skip
     first = cli(*args)
     assert first.exit_code == 0, first.output
-    batch = store.batch_files(out)[0]
-    overwrite_chunk(batch, "clean_switch", 0xFF)
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    damaged = store.batch_files(out)[0]
+    overwrite_chunk(damaged, "clean_switch", 0xFF)
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     again = cli(*args, "--condition", "gpe")
     assert again.exit_code == 2, again.output
     line = one_line(again)
-    assert str(batch) in line and "'clean_switch'" in line and "delete it" in line
+    assert str(damaged) in line and "'clean_switch'" in line and "delete it" in line

@@ -282,7 +282,7 @@ def files(tmp_path_factory):
     )
     recording = save(ds, folder / "recording.nc")
     out = folder / "study"
-    study("selection", ["sham", "stn"], 2, out=out, progress=False,
+    study("selection", ["sham", "stn"], 2, out=out,
           protocol_options={"phase_duration": 0.05})  # fmt: skip
     return {"recording": recording, "batch": store.batch_files(out)[0], "study": out}
 

@@ -140,7 +140,8 @@ def _check_nir_size(rate_circuit, channels: int, neurons: int) -> None:
         from neurorat.exchange.nir import graph_bytes
     except ImportError as error:
         raise click.UsageError(f"NIR export needs the exchange extra: {error}") from None
-    from neurorat.studies.core import _size, available_memory
+    from neurorat.studies.resources import available_memory
+    from neurorat.studies.resources import size_text as _size
 
     needed, available = graph_bytes(rate_circuit, neurons), available_memory()
     if available is not None and needed > available:

@@ -18,15 +18,11 @@ the batches as Dask tasks (:mod:`neurorat.studies.distributed`, imported only th
 guides are ``docs/lesions.md`` and ``docs/scaling.md``.
 """
 
-from neurorat.studies.core import (
-    StudyPlan,
-    load_study,
-    plan_study,
-    run_study,
-    study,
-    study_attr,
-)
-from neurorat.studies.protocols import PROTOCOLS, StudyError
+from neurorat.errors import StudyError
+from neurorat.studies.plan import StudyPlan, plan_study
+from neurorat.studies.protocols import PROTOCOLS
+from neurorat.studies.results import load_study, study_attr
+from neurorat.studies.run import run_study, study
 
 _REPLICATION = ("REPLICATION_CONDITIONS", "format_replication", "replication_dict",
                 "replication_table")  # fmt: skip

@@ -8,7 +8,7 @@ Imported only when a scheduler is given (it needs the ``distributed`` extra). Th
 * a task gets the plan's plain configuration (protocol name, physics, options, parameters, the
   study's lesions, lanes, ``record``) and its ``(lesion, seed)`` pairs; the worker rebuilds the
   protocol from it once per process (cached, so JAX compiles once per worker) and runs the batch
-  with :func:`neurorat.studies.core.run_batch`, the function an in-process study calls;
+  with :func:`neurorat.studies.batch.run_batch`, the function an in-process study calls;
 * the task returns the batch Dataset and the client writes it atomically to
   ``OUT/batches/batch-NNNNN.nc``, as an in-process study does. The workers need no shared file
   system and never write into ``OUT``.
@@ -26,10 +26,15 @@ import collections
 import json
 import threading
 import uuid
+from typing import TYPE_CHECKING
 
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS
-from neurorat.studies import core, store
-from neurorat.studies.protocols import StudyError, make_protocol
+from neurorat.errors import StudyError
+from neurorat.studies import batch, store
+from neurorat.studies.protocols import make_protocol
+
+if TYPE_CHECKING:
+    from neurorat.studies.plan import StudyPlan
 
 CONNECT_TIMEOUT = 10.0
 """Seconds to wait for a scheduler address to answer before the study is refused."""
@@ -213,7 +218,7 @@ def close_quietly(client, timeout: float = 5.0) -> None:
         client.close(timeout=timeout)
 
 
-def task_spec(plan: core.StudyPlan) -> dict:
+def task_spec(plan: StudyPlan) -> dict:
     """The plain configuration a worker rebuilds the plan's protocol from (picklable)."""
     p = plan.protocol
     return {
@@ -269,10 +274,10 @@ def _worker_cache() -> None:
 
 def run_batch_task(spec: dict, pairs: list):
     """The Dask task: one batch of the study, on a worker; returns its batch Dataset."""
-    return core.run_batch(worker_protocol(spec), pairs, spec["lanes"], record=spec["record"])
+    return batch.run_batch(worker_protocol(spec), pairs, spec["lanes"], record=spec["record"])
 
 
-def run_batches(plan: core.StudyPlan, client):
+def run_batches(plan: StudyPlan, client):
     """Run the batches of ``plan`` left to do as tasks on ``client``'s cluster; yield
     ``(pairs, batch Dataset)`` as each finishes (in any order). Closing the generator cancels
     the batches still in flight."""

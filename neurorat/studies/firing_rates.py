@@ -151,7 +151,7 @@ def firing_rate_table(
         ``ds`` has no firing-rate metrics (a rate-coded rat's study), or lacks the dims or the
         control condition; before any computing.
     """
-    from neurorat.studies.protocols import StudyError
+    from neurorat.errors import StudyError
     from neurorat.studies.replication import MEAN, _difference, _estimate, _finite, _seed_text
 
     for dim in ("condition", "seed"):

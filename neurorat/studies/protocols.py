@@ -99,6 +99,15 @@ class StudyProtocol:
     circuit = None
     dt: float = 1.0
     steps_per_run: int = 0
+    steps_per_second: float = 1000.0
+    """Steps per second (one run advanced by one step) of a vmapped batch of 16 after the
+    compile, measured on the 2-core development CPU: only for the printed estimate."""
+    compile_seconds: float = 0.0
+    """The compile before the first batch, s (the estimate's)."""
+
+    def estimate_seconds(self, steps: int) -> float:
+        """Rough wall time of ``steps`` run-steps, the compile included."""
+        return self.compile_seconds + steps * self.cost_factor / self.steps_per_second
 
     @property
     def duration(self) -> float:
@@ -240,7 +249,7 @@ SPIKING_SLOWDOWN = 90.0
 """How many times fewer rat-steps/s a batch of spiking rats (50 neurons per channel) runs than
 the kinematic rate: 306 and 196 rat-steps/s at 16 lanes, at load 1.2-1.6 and 4-5
 (``benchmarks/profile_brain_step.py --neurons lif``, docs/benchmarks.md), against the 22,000 of
-:data:`neurorat.studies.core.RATES` (72x and 112x); the estimate scales it with the pool size
+:data:`PlusMazeStudy.STEPS_PER_SECOND` (72x and 112x); the estimate scales it with the pool size
 (the compile, a few minutes, is not in it)."""
 
 
@@ -255,6 +264,11 @@ class PlusMazeStudy(StudyProtocol):
     key_metrics = PLUS_MAZE_KEY_METRICS
     coords = {d.name: list(d.coords) for d in RUN_ARRAYS.dims}
     recording_bytes_per_step = 1100  # a full recording: ~11 MB per 10,250-step run
+    STEPS_PER_SECOND = {"kinematic": 22000.0, "brax": 130.0}
+    """Rat-steps per second per physics, in vmapped batches of 16 after the compile, on the
+    2-core development CPU (``benchmarks/bench_study.py``; Brax: 16 lanes x 200 steps in 24 s
+    after a ~90 s compile)."""
+    COMPILE_SECONDS = {"kinematic": 30.0, "brax": 90.0}
     # without record a lane keeps every run's variables, the selection read-outs' GPi and
     # saliences among them: 16 lanes of 10,250 steps add ~58 MB at their peak (~23 MB before
     # those were kept; benchmarks/read_out_memory.py, docs/benchmarks.md)
@@ -277,6 +291,8 @@ class PlusMazeStudy(StudyProtocol):
         from .firing_rates import firing_rate_metrics
 
         self.physics = physics
+        self.steps_per_second = self.STEPS_PER_SECOND.get(physics, 1000.0)
+        self.compile_seconds = self.COMPILE_SECONDS.get(physics, 0.0)
         defaults = {**dataclasses.asdict(PlusMazeProtocol()), **BRAIN_OPTIONS}
         merged = _check_options(options, defaults, self.name)
         brain = {k: merged.pop(k) for k in BRAIN_OPTIONS}
@@ -490,6 +506,8 @@ class SelectionStudy(StudyProtocol):
     }
     recording_bytes_per_step = 150  # five nuclei and the salience, 6 channels, float32
     trace_bytes_per_step = 150  # the experiment records every run to measure it
+    steps_per_second = 2.0e6  # circuit steps of the vmapped five-phase experiment
+    compile_seconds = 2.0
 
     def __init__(self, physics: str, options=None):
         from neurorat.experiments.selection.experiment import standard_schedule

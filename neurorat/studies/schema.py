@@ -12,7 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from neurorat._core.seeds import MAX_SEED
-from neurorat.studies.protocols import PROTOCOLS, StudyError
+from neurorat.errors import StudyError
+from neurorat.studies.protocols import PROTOCOLS
 
 _SEED = {"type": "integer", "minimum": 0, "maximum": MAX_SEED}
 _RANGE = {

@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from neurorat.errors import StudyError
 from neurorat.recordings.netcdf import load, save, write_json
 from neurorat.studies import identity
-from neurorat.studies.protocols import StudyError
 
 FORMAT = "neurorat-study/2"
 LEGACY_FORMATS = ("neurorat-study/1",)

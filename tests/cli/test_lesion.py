@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from neurorat.cli import main
 from neurorat.recordings.netcdf import load
-from neurorat.studies import core
+from neurorat.studies import batch
 
 TINY = ["--steps-per-stage", "100", "--resamples", "199", "--quiet", "--batch-size", "2"]
 
@@ -43,7 +43,7 @@ def test_plus_maze_study_end_to_end_and_resume(tmp_path, monkeypatch):
     assert len(list((out / "batches").glob("batch-*.nc"))) == 3
 
     # the same command again: nothing is simulated, the result is rewritten
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     again = run(*args)
     assert again.exit_code == 0 and "nothing to run" in again.output
     # a different protocol length in the same folder is refused (usage error)
@@ -62,7 +62,7 @@ def test_plus_maze_study_end_to_end_and_resume(tmp_path, monkeypatch):
 )
 def test_bad_condition_is_a_usage_error_before_anything_runs(tmp_path, monkeypatch, condition,
                                                              message):  # fmt: skip
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     out = tmp_path / "never"
     result = run("--condition", "sham", "--condition", condition, *TINY, "--out", str(out))
     assert result.exit_code == 2, result.output
@@ -74,9 +74,9 @@ def test_zero_seeds_and_bad_batch_size_are_usage_errors(tmp_path):
     out = tmp_path / "never"
     zero = run("--condition", "sham", "--seeds", "0", *TINY, "--out", str(out))
     assert zero.exit_code == 2 and "seed count must be at least 1" in zero.output
-    batch = run("--condition", "sham", "--seeds", "2", "--steps-per-stage", "100",
+    bad_size = run("--condition", "sham", "--seeds", "2", "--steps-per-stage", "100",
                 "--batch-size", "0", "--out", str(out))  # fmt: skip
-    assert batch.exit_code == 2 and "batch_size" in batch.output
+    assert bad_size.exit_code == 2 and "batch_size" in bad_size.output
     assert not out.exists()
 
 

@@ -19,7 +19,8 @@ from click.testing import CliRunner
 from neurorat.cli import main
 from neurorat.cli._output import prepare_output
 from neurorat.recordings.netcdf import load
-from neurorat.studies import core
+from neurorat.studies import batch
+from neurorat.studies import plan as plan_module
 
 SELECTION = ["--protocol", "selection", "--steps-per-stage", "50", "--resamples", "199",
              "--quiet"]  # fmt: skip
@@ -44,7 +45,7 @@ def refused(result, *words):
 
 
 def no_batches(monkeypatch):
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
 
 
 def test_a_huge_seed_count_is_refused_at_once_with_the_estimates(tmp_path, monkeypatch):
@@ -56,14 +57,14 @@ def test_a_huge_seed_count_is_refused_at_once_with_the_estimates(tmp_path, monke
     assert "h of computing" in error  # ~150 h at the measured plus-maze rate
     assert not out.exists()
     # --yes accepts a long time, never too little memory
-    monkeypatch.setattr(core, "available_memory", lambda: 16 * 10**9)
+    monkeypatch.setattr(plan_module, "available_memory", lambda: 16 * 10**9)
     error = refused(run(*HUGE, "--yes", "--out", str(out)), "of memory", "(available: 16.0 GB)")
     assert "computing" not in error and not out.exists()
 
 
 def test_too_little_disk_is_refused(tmp_path, monkeypatch):
     no_batches(monkeypatch)
-    monkeypatch.setattr(core, "free_disk", lambda path: 100)
+    monkeypatch.setattr(plan_module, "free_disk", lambda path: 100)
     out = tmp_path / "small"
     refused(run(*SELECTION, "--condition", "sham", "--seeds", "2", "--out", str(out)),
             "of disk in", "(free: 100 B)")  # fmt: skip
@@ -71,8 +72,8 @@ def test_too_little_disk_is_refused(tmp_path, monkeypatch):
 
 
 def test_a_long_study_needs_yes_and_its_plan_comes_before_the_first_batch(tmp_path, monkeypatch):
-    monkeypatch.setattr(core, "available_memory", lambda: 10**20)
-    monkeypatch.setattr(core, "free_disk", lambda path: 10**20)
+    monkeypatch.setattr(plan_module, "available_memory", lambda: 10**20)
+    monkeypatch.setattr(plan_module, "free_disk", lambda path: 10**20)
     out = tmp_path / "long"
     args = ["--protocol", "selection", "--condition", "sham", "--condition", "stn", "--seeds",
             "20000000", "--quiet", "--out", str(out)]  # fmt: skip
@@ -84,7 +85,7 @@ def test_a_long_study_needs_yes_and_its_plan_comes_before_the_first_batch(tmp_pa
     def first_batch(*args, **kwargs):
         raise FirstBatch
 
-    monkeypatch.setattr(core, "_run_batch", first_batch)
+    monkeypatch.setattr(batch, "_run_batch", first_batch)
     result = run(*args, "--yes")
     assert isinstance(result.exception, FirstBatch), result.output
     assert "to run: 40,000,000 runs" in result.output and "seeds: 0..19999999" in result.output
@@ -180,8 +181,8 @@ def test_a_resume_without_seeds_keeps_the_study_s_seeds(tmp_path, monkeypatch):
 WRAPPER = """
 import os, sys, time
 from pathlib import Path
-from neurorat.studies import core
-real, calls = core._run_batch, []
+from neurorat.studies import batch
+real, calls = batch._run_batch, []
 def waiting(*args, **kwargs):
     calls.append(1)
     if len(calls) == int(os.environ["WAIT_AT"]):
@@ -192,7 +193,7 @@ def waiting(*args, **kwargs):
             if not os.environ.get("SWALLOW"):
                 raise
     return real(*args, **kwargs)
-core._run_batch = waiting
+batch._run_batch = waiting
 from neurorat.cli import main
 main(["lesion", *sys.argv[1:]])
 """

@@ -12,7 +12,7 @@ import neurorat.experiments.plus_maze.experiment as plus_maze
 from neurorat.cli import main
 from neurorat.cli._output import prepare_output
 from neurorat.recordings.netcdf import load
-from neurorat.studies import core
+from neurorat.studies import batch
 from neurorat.studies.replication import MEASURES, REPLICATION_CONDITIONS
 
 TINY = ["--seeds", "2", "--steps-per-stage", "20", "--resamples", "199", "--quiet"]
@@ -40,7 +40,7 @@ def no_run(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("the command started computing despite bad input")
 
-    monkeypatch.setattr(core, "_run_batch", boom)
+    monkeypatch.setattr(batch, "_run_batch", boom)
     monkeypatch.setattr(plus_maze, "PlusMazeExperiment", boom)
 
 
@@ -64,12 +64,12 @@ def check_outputs(out, conditions, printed):
 
 def test_sham_only_end_to_end_interrupted_then_resumed(tmp_path, monkeypatch):
     out = tmp_path / "rep"
-    real_batch = core._run_batch
+    real_batch = batch._run_batch
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(core, "_run_batch", interrupted)
+    monkeypatch.setattr(batch, "_run_batch", interrupted)
     monkeypatch.chdir(tmp_path)
     stopped = run(*TINY, "--sham-only")  # into the default --out, out/replication-kinematic
     assert stopped.exit_code == 130, stopped.output
@@ -77,14 +77,14 @@ def test_sham_only_end_to_end_interrupted_then_resumed(tmp_path, monkeypatch):
     default = tmp_path / "out" / "replication-kinematic"
     assert (default / "neurorat.json").exists() and not (default / "replication.md").exists()
 
-    monkeypatch.setattr(core, "_run_batch", real_batch)
+    monkeypatch.setattr(batch, "_run_batch", real_batch)
     result = run(*TINY, "--sham-only", "--out", out)
     assert result.exit_code == 0, result.output
     assert "1 conditions x 2 seeds" in result.output
     _, text, _ = check_outputs(out, ["sham"], result.output)
     assert "Difference from" not in text
 
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     again = run(*TINY, "--sham-only", "--out", out)
     assert again.exit_code == 0 and "nothing to run" in again.output, again.output
 
@@ -133,7 +133,7 @@ def test_unwritable_or_foreign_out_is_refused(tmp_path, no_run):
 
 
 def test_a_study_too_big_is_refused(tmp_path, monkeypatch):
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     out = tmp_path / "never"
     result = run("--seeds", "100000000", "--steps-per-stage", "20", "--out", out)
     refused(result, "refusing the study")

@@ -12,7 +12,8 @@ import neurorat
 from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 from neurorat.experiments.plus_maze.metrics import plus_maze_metrics
 from neurorat.lesion import Lesion, LesionError
-from neurorat.studies import StudyError, core, plan_study, store, study
+from neurorat.studies import StudyError, batch, plan_study, run_study, store, study
+from neurorat.studies import plan as plan_module
 from neurorat.studies.protocols import _plus_maze_experiment, flatten_plus_maze_metrics
 
 TINY = {"pretraining": 100, "training": 100, "recall": 100}
@@ -35,7 +36,8 @@ def metrics_alone(lesion: str, seed: int) -> dict:
 
 
 def scalar_metrics(ds):
-    return [v for v in ds.data_vars if ds[v].dims == ("condition", "seed")]
+    """The study's metrics (its ``failure`` reasons are text, not a metric)."""
+    return [v for v in json.loads(ds.attrs["metrics"]) if ds[v].dims == ("condition", "seed")]
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +86,7 @@ def test_batched_study_equals_each_run_alone():
 
 def test_resume_after_a_crash_equals_an_uninterrupted_run(reference, tmp_path, monkeypatch):
     out = tmp_path / "study"
-    real = core._run_batch
+    real = batch._run_batch
     calls = []
 
     def crash_after_two(protocol, pairs, **kw):
@@ -93,7 +95,7 @@ def test_resume_after_a_crash_equals_an_uninterrupted_run(reference, tmp_path, m
         calls.append([seed for _, seed in pairs])
         return real(protocol, pairs, **kw)
 
-    monkeypatch.setattr(core, "_run_batch", crash_after_two)
+    monkeypatch.setattr(batch, "_run_batch", crash_after_two)
     with pytest.raises(RuntimeError, match="simulated crash"):
         tiny({"sham": "sham", "amy": WINDOWED}, 3, out=out)
     batches = sorted((out / "batches").iterdir())
@@ -102,7 +104,7 @@ def test_resume_after_a_crash_equals_an_uninterrupted_run(reference, tmp_path, m
     assert not list(out.rglob("*.tmp"))
 
     calls.clear()
-    monkeypatch.setattr(core, "_run_batch", lambda p, pairs, **kw: calls.append(pairs) or
+    monkeypatch.setattr(batch, "_run_batch", lambda p, pairs, **kw: calls.append(pairs) or
                         real(p, pairs, **kw))  # fmt: skip
     resumed = tiny({"sham": "sham", "amy": WINDOWED}, 3, out=out)
     assert len(calls) == 1  # 6 runs, 4 done: one batch of 2 left
@@ -155,8 +157,8 @@ def test_changed_configuration_is_refused_and_additions_allowed(tmp_path, monkey
     assert (out / "manifest.json").read_text() == manifest  # refusals write nothing
 
     pairs = []
-    real = core._run_batch
-    monkeypatch.setattr(core, "_run_batch", lambda p, batch, **kw: pairs.extend(batch) or
+    real = batch._run_batch
+    monkeypatch.setattr(batch, "_run_batch", lambda p, batch, **kw: pairs.extend(batch) or
                         real(p, batch, **kw))  # fmt: skip
     ds = tiny({"sham": "sham"}, 3, out=out)  # one more seed: only it runs (padded to 2 lanes)
     assert {seed for _, seed in pairs} == {2}
@@ -168,7 +170,7 @@ def no_simulation(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("a simulation was started")
 
-    monkeypatch.setattr(core, "_run_batch", boom)
+    monkeypatch.setattr(batch, "_run_batch", boom)
     monkeypatch.setattr(PlusMazeExperiment, "run_pairs", boom)
 
 
@@ -257,10 +259,10 @@ def test_a_huge_study_is_planned_lazily_and_refused_before_any_work(monkeypatch,
     assert [seed for _, seed in first] == list(range(16))
     assert plan.estimate_memory() > 10**11 and plan.estimate_disk() > 10**11
     assert "to run: 200,000,000 runs" in plan.describe()
-    monkeypatch.setattr(core, "available_memory", lambda: 8 * 10**9)
+    monkeypatch.setattr(plan_module, "available_memory", lambda: 8 * 10**9)
     with pytest.raises(StudyError, match=r"refusing the study: 2 conditions x 100,000,000 seeds"
                        r".*of memory \(available: 8\.0 GB\)"):  # fmt: skip
-        core.run_study(plan)
+        run_study(plan)
     assert not (tmp_path / "huge").exists()
 
 

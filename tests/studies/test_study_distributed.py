@@ -21,7 +21,7 @@ cloudpickle = pytest.importorskip("cloudpickle")
 from neurorat.cli import main  # noqa: E402
 from neurorat.recordings.netcdf import load  # noqa: E402
 from neurorat.runtime.cache import DEFAULT_CACHE  # noqa: E402
-from neurorat.studies import StudyError, core, study  # noqa: E402
+from neurorat.studies import StudyError, batch, study  # noqa: E402
 from neurorat.studies import distributed as dist  # noqa: E402
 
 CONDITIONS = ["sham", "stn", "dopamine=0.05"]
@@ -79,18 +79,18 @@ def client(cluster):
         client.run(_restore_batches)  # undo a test's hook on the workers still alive
 
 
-# Hooks run on the workers (``client.run``): they wrap the worker's ``core._run_batch``, the
+# Hooks run on the workers (``client.run``): they wrap the worker's ``batch._run_batch``, the
 # function every batch goes through.
 def _restore_batches():
-    real = getattr(core, "_real_run_batch", None)
+    real = getattr(batch, "_real_run_batch", None)
     if real is not None:
-        core._run_batch = real
+        batch._run_batch = real
 
 
 def _hook_batches(wrapper):
-    real = getattr(core, "_real_run_batch", core._run_batch)
-    core._real_run_batch = real
-    core._run_batch = lambda *args, **kwargs: wrapper(real, *args, **kwargs)
+    real = getattr(batch, "_real_run_batch", batch._run_batch)
+    batch._real_run_batch = real
+    batch._run_batch = lambda *args, **kwargs: wrapper(real, *args, **kwargs)
 
 
 def _die_once(marker):
@@ -120,7 +120,7 @@ def _slow(seconds):
 def test_a_distributed_study_equals_the_in_process_one(reference, cluster, tmp_path,
                                                        monkeypatch):  # fmt: skip
     # the batches must run on the workers: here, in the client, they would fail
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
     out = tmp_path / "study"
     returned = selection_study(out, scheduler=cluster)  # a cluster object: its own client
     assert len(list((out / "batches").glob("batch-*.nc"))) == 5
@@ -129,14 +129,14 @@ def test_a_distributed_study_equals_the_in_process_one(reference, cluster, tmp_p
     # in memory (no out) and with the recordings as well
     monkeypatch.undo()
     local = selection_study(None, record=True)
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
     recorded = selection_study(None, scheduler=cluster, record=True)
     assert recorded["rec_gpi"].dims == ("condition", "seed", "time", "channel")
     assert_same_study(recorded, local)
 
 
 def test_the_cli_runs_on_a_scheduler_address(reference, cluster, tmp_path, monkeypatch):
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch locally"))
     out = tmp_path / "study"
     result = CliRunner().invoke(main, [*CLI, "--scheduler", cluster.scheduler_address,
                                        "--out", str(out)])  # fmt: skip
@@ -162,7 +162,7 @@ def _free_port() -> int:
 )
 def test_a_bad_scheduler_is_a_usage_error_before_any_work(address, words, tmp_path,
                                                           monkeypatch):  # fmt: skip
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     monkeypatch.setattr(dist, "CONNECT_TIMEOUT", 1.0)
     out = tmp_path / "never"
     address = address.replace("PORT", str(_free_port()))
@@ -286,7 +286,7 @@ def odd_server():
 )
 def test_something_else_at_the_address_is_refused_within_the_timeout(odd_server, answer, words,
                                                                     tmp_path, monkeypatch):  # fmt: skip
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     monkeypatch.setattr(dist, "CONNECT_TIMEOUT", 2.0)
     port = odd_server(answer)
     out = tmp_path / "never"
@@ -313,7 +313,7 @@ def test_schemes_it_cannot_use_are_one_line_and_nothing_after(address, tmp_path)
 
 
 def test_a_scheduler_without_workers_is_waited_for_visibly_then_refused(tmp_path, monkeypatch):
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     port = _free_port()
     empty = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                               "127.0.0.1", "--port", str(port), "--no-dashboard"],

@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from neurorat.cli import main
 from neurorat.lesion import Lesion
 from neurorat.recordings.netcdf import load
-from neurorat.studies import core, plan_study, store, study
+from neurorat.studies import batch, plan_study, store, study
 
 TINY = {"pretraining": 100, "training": 100, "recall": 100}
 
@@ -123,11 +123,11 @@ def test_a_study_of_the_older_format_resumes_without_rerunning(tmp_path, monkeyp
         old.setattr(store, "lesion_key", identity.legacy_key)
         old.setattr(store, "FORMAT", "neurorat-study/1")
         old.setattr(identity, "IDENTITY", 1)
-        first = study("selection", conditions, 2, out=out, progress=False,
+        first = study("selection", conditions, 2, out=out,
                       protocol_options=options)  # fmt: skip
     assert json.loads((out / store.MANIFEST).read_text())["format"] == "neurorat-study/1"
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
-    again = study("selection", conditions, 2, out=out, progress=False, protocol_options=options)
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    again = study("selection", conditions, 2, out=out, protocol_options=options)
     for name in first.data_vars:
         assert first[name].equals(again[name]), name
     manifest = json.loads((out / store.MANIFEST).read_text())

@@ -16,7 +16,7 @@ from neurorat.lesion import Lesion, LesionError
 from neurorat.recordings.netcdf import load
 from neurorat.runtime.loop import compiled
 from neurorat.runtime.recording import Recording
-from neurorat.studies import core, plan_study, study
+from neurorat.studies import batch, plan_study, study
 from neurorat.studies.protocols import _plus_maze_experiment, flatten_plus_maze_metrics
 
 TINY = {"pretraining": 100, "training": 100, "recall": 100}
@@ -108,7 +108,7 @@ def test_bad_parameter_conditions_fail_before_anything_is_built(condition, messa
         raise AssertionError("an experiment was built despite a bad condition")
 
     monkeypatch.setattr("neurorat.studies.protocols._plus_maze_experiment", boom)
-    monkeypatch.setattr(core, "_run_batch", boom)
+    monkeypatch.setattr(batch, "_run_batch", boom)
     conditions = condition if isinstance(condition, dict) else ["sham", condition]
     with pytest.raises(LesionError, match=message):
         plan_study("plus_maze", conditions, 2, protocol_options=TINY)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from neurorat.studies import StudyError, core, study
+from neurorat.studies import StudyError, batch, study
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def test_seed_text_and_resuming_without_seeds(tmp_path, monkeypatch):
     # an older version's manifest lists its seeds; a resume without seeds takes them
     manifest = json.loads((out / "manifest.json").read_text())
     (out / "manifest.json").write_text(json.dumps({**manifest, "seeds": [1000, 1001, 1002]}))
-    monkeypatch.setattr(core, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+    monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     again = study("selection", ["sham", "stn"], out=out, protocol_options=options)
     xr.testing.assert_identical(again.drop_attrs(), ds.drop_attrs())
     with pytest.raises(StudyError, match="given twice"):
