@@ -15,6 +15,7 @@ import xarray as xr
 from click.testing import CliRunner
 
 from neurorat.cli import main
+from neurorat.errors import StudyError
 from neurorat.recordings import netcdf as records_module
 from neurorat.recordings.netcdf import load, save
 from neurorat.studies import batch, store
@@ -146,3 +147,28 @@ def test_a_damaged_batch_is_refused_on_resume_before_any_work(tmp_path, monkeypa
     assert again.exit_code == 2, again.output
     line = one_line(again)
     assert str(damaged) in line and "'clean_switch'" in line and "delete it" in line
+
+
+def test_a_manifest_changed_by_one_character_is_refused_on_resume(tmp_path, monkeypatch):
+    from neurorat.studies import study
+
+    out = tmp_path / "study"
+    study("selection", ["sham", "stn"], 2, out=out, protocol_options={"phase_duration": 0.05})
+    path = out / store.MANIFEST
+    text = path.read_text()
+    assert '"digest": "sha256:' in text
+    # still valid JSON and schema, but not what was written: a key and a value each
+    for old, new in (
+        ('"dopamine"', '"dopamin "'),
+        ('"phase_duration": 0.05', '"phase_duration": 0.06'),
+    ):
+        assert old in text
+        path.write_text(text.replace(old, new, 1))
+        monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
+        with pytest.raises(StudyError, match="damaged or was edited by hand"):
+            store.read_manifest(out)
+        result = cli("lesion", "--protocol", "selection", "--condition", "sham", "--seeds", "2",
+                     "--steps-per-stage", "50", "--quiet", "--out", out)  # fmt: skip
+        assert result.exit_code == 2 and "digest does not match" in one_line(result)
+    path.write_text(text)  # restored: read as written
+    assert store.read_manifest(out)["parameters"]["dopamine"] == 0.2

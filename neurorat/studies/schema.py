@@ -52,6 +52,7 @@ MANIFEST_SCHEMA = {
                 },
             },
         },
+        "digest": {"type": "string", "pattern": "^sha256:[0-9a-f]{64}$"},
         "seeds": {
             "oneOf": [
                 _RANGE,

@@ -197,6 +197,12 @@ def read_manifest(out: Path) -> dict | None:
             f"{path} is not a neurorat study manifest (format {found!r}, "
             f"expected {FORMAT!r}); use a new output folder"
         )
+    if manifest["format"] == FORMAT:  # written by this version: its digest must match
+        if manifest.pop(DIGEST, None) != manifest_digest(manifest):
+            raise StudyError(
+                f"{path} is damaged or was edited by hand: its digest does not match what it "
+                "holds. Restore it, or use a new output folder"
+            )
     from neurorat.studies.schema import validate_manifest
 
     validate_manifest(manifest, path, keys=manifest["format"] == FORMAT)
@@ -314,9 +320,27 @@ def current_manifest(out: Path, planned: dict) -> dict:
     return merge_manifest(read_manifest(out), planned, out)
 
 
+DIGEST = "digest"
+"""The manifest's entry holding :func:`manifest_digest` of the rest."""
+
+
+def manifest_digest(manifest: dict) -> str:
+    """The SHA-256 of ``manifest`` (without its digest) as canonical JSON: a manifest whose
+    bytes were damaged, or edited, no longer matches it."""
+    import hashlib
+
+    from neurorat.recordings.netcdf import strict_json
+
+    body = {k: v for k, v in manifest.items() if k != DIGEST}
+    text = json.dumps(strict_json(body), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return "sha256:" + hashlib.sha256(text.encode()).hexdigest()
+
+
 def write_manifest(out: Path, manifest: dict) -> Path:
-    """Write the manifest atomically."""
-    return write_json(manifest, Path(out) / MANIFEST)
+    """Write the manifest atomically, with its digest (:func:`manifest_digest`), which
+    :func:`read_manifest` checks."""
+    body = {k: v for k, v in manifest.items() if k != DIGEST}
+    return write_json({**body, DIGEST: manifest_digest(body)}, Path(out) / MANIFEST)
 
 
 def remove_stale_temporaries(out: Path) -> list[Path]:
