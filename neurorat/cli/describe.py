@@ -78,8 +78,8 @@ def build_circuit(name: str, variant: str = "gpr2001", channels: int = 6, **neur
     default="diagram",
     show_default=True,
     help="what --out holds: the drawn diagram, the circuit as a NeuroML 2 document (.nml, "
-    "with its LEMS definitions beside it as .lems.xml) or, for --neurons lif, as a NIR graph "
-    "(.nir); the lesion's gains are applied",
+    "with the LEMS components of its new types beside it as .lems.xml) or, for --neurons "
+    "lif, as a NIR graph (.nir); the lesion's gains are applied",
 )
 @spiking_options
 @click.option(
@@ -141,7 +141,7 @@ def _export_neuroml(circuit, lesion, out: Path) -> None:
     except ValueError as error:
         raise click.BadParameter(str(error), param_hint="'--format neuroml'") from None
     click.echo(
-        f"NeuroML 2 written to {out} (LEMS definitions: {definitions_path(out)}; jNeuroML "
+        f"NeuroML 2 written to {out} (LEMS components: {definitions_path(out)}; jNeuroML "
         f"simulation: {simulation_path(out)})",
         err=True,
     )

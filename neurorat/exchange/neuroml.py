@@ -1,44 +1,79 @@
 """NeuroML 2 export of rate circuits, and a LEMS simulation of the five-phase experiment.
 
-``to_neuroml(circuit, "bg.nml", lesion=None)`` writes two files (layout in
+``to_neuroml(circuit, "bg.nml", lesion=None)`` writes three files (layout in
 ``docs/basal_ganglia.md``, "NeuroML export"):
 
-* ``bg.nml``, a NeuroML 2 document (schema v2.3.1): one ``network`` with a ``populationList``
-  per circuit input and population (one ``instance`` per unit) and one ``continuousProjection``
-  per projection holding a ``continuousConnectionInstanceW`` for every nonzero entry of the
-  projection's weight, its pattern expanded (``one_to_one``: unit i -> i; ``all_to_all``: every
-  j -> i; ``all_but_self``: every j != i -> i; a matrix ``W``: ``W[i, j]`` for j -> i).
-* ``bg.lems.xml``, the LEMS definitions the document's components need
-  (:data:`COMPONENT_TYPES`): ``neuroratLeakyIntegrator`` (``tau da/dt = u - a`` with ``u`` the
-  sum of its inputs, output ``y = lesionGain * f(a)``) with its output function as a child
-  (``neuroratRamp``, ``neuroratSigmoid``, ``neuroratRectified``, ``neuroratLinear``),
-  ``neuroratInput`` for circuit inputs, the two ends of a continuous connection (the
-  postsynaptic ``neuroratRateSynapse`` adds ``weight * y_pre``), ``neuroratPulse`` for
-  piecewise-constant external input, and one component per population and input.
+* ``bg.nml``, a NeuroML 2 document (schema v2.3.1) that ``pynml -validate`` passes with every
+  test: every element it holds is one of NeuroML's core types except the ``ComponentType``
+  definitions the schema allows in a document.
+
+  - Every rate unit is a NeuroML ``iafCell`` whose membrane potential is the unit's activation
+    ``a`` (1 V for 1): ``C dv/dt = gL (E - v) + iSyn`` with ``gL`` 1 S and ``C`` the unit's
+    ``tau`` in F is ``tau da/dt = u - a`` with ``u`` the summed input (1 A for 1). ``E`` is the
+    unit's initial activation (an ``iafCell`` starts at ``E``), and a unit whose initial value is
+    not 0 gets a constant current ``-E`` (``<population>__offset``) that puts its rest back at
+    0. Its threshold, :data:`THRESHOLD`, lies far above any activation: the cell never fires,
+    so it is a leaky integrator.
+  - One ``populationList`` per circuit population (one ``instance`` per unit).
+  - One ``continuousProjection`` per projection between populations, holding a
+    ``continuousConnectionInstanceW`` for every nonzero entry of the projection's weight, its
+    pattern expanded (``one_to_one``: unit i -> i; ``all_to_all``: every j -> i;
+    ``all_but_self``: every j != i -> i; a matrix ``W``: ``W[i, j]`` for j -> i). Its
+    postsynaptic end is the source population's ``<source>__synapse`` (a
+    ``neurorat<Function>Synapse``: ``i = weight lesionGain f(v_source)``, ``f`` the source's
+    output function), its presynaptic end :data:`LATCHED_END` or :data:`LIVE_END` (below).
+  - A circuit input unit is a NeuroML ``compoundInput`` ``<input>_<unit>`` (empty: no input;
+    :func:`write_lems_simulation` fills it with ``pulseGenerator`` s), delivered by one
+    ``inputList`` per projection from the input and input unit whose ``inputW`` weights are the
+    projection's weights (times the input's lesion gain).
+  - Every unit has its output read-out attached (``<population>__output``, a
+    ``neurorat<Function>Output``: ``y = lesionGain f(a)``, adding no current), which is what the
+    simulations record.
+  - The ``ComponentType`` s ``neurorat<Function>Synapse`` and ``neurorat<Function>Output`` for
+    ``Ramp``, ``Sigmoid``, ``Rectified`` and ``Linear`` (:data:`OUTPUT_FUNCTIONS`) and
+    ``neuroratLiveEnd``.
+
+* ``bg.lems.xml``, a LEMS file with the components of those new types (the synapse and the
+  read-out of each population, with the population's output-function parameters and lesion
+  gain, and :data:`LIVE_END`): a NeuroML document can define a ``ComponentType`` but not hold a
+  component of it (the schema knows only its core elements), so these live in LEMS, as the
+  NeuroML documentation prescribes for extensions.
+* ``LEMS_bg.xml``, a jNeuroML ``Simulation`` of ``duration`` seconds at ``dt`` that records every
+  unit's output ``y`` (``pynml LEMS_bg.xml -nogui`` runs it as it is).
+
+**Every unit reads every other unit's activation of the start of the step**, as neurorat's
+forward-Euler step does. jLEMS (jNeuroML's simulator) advances the network one component at a
+time, in the order of the document: population after population, unit after unit, and for each
+unit first what is attached to it (synapses, inputs, read-out), then the unit's own update,
+which is then visible to every component advanced later in the step. A continuous connection
+reads its source through its presynaptic end, ``peer/v``. NeuroML's ``silentSynapse``
+(:data:`LATCHED_END`) requires ``v`` from its unit, so it holds a copy taken when its unit is
+advanced, before the unit's update: the value of the start of the step for every target
+advanced after the source. ``neuroratLiveEnd`` (:data:`LIVE_END`) holds no copy, so jLEMS looks
+``v`` up in its unit itself: the value of the start of the step for every target advanced
+before the source (or the source itself). The export writes the first when the source unit
+comes before the target unit in the document and the second otherwise.
 
 What is written is the model at export: a modulated weight is written at the circuit
 parameters in use (``weight * prod(1 + k * parameter)``, e.g. ``salience->striatum_d1`` times
 ``1 + dopamine``; defaults, or the levels a lesion sets such as ``dopamine=0.05``), a projection
-lesion multiplies the weights (a cut projection has no connections), and a population or input
-lesion is the ``lesionGain`` of its component, which scales its output and so everything it
-projects to. What this static, deterministic form cannot hold is refused with
-:class:`NeuroMLError` before anything is written: spiking (LIF) populations, input noise,
-per-unit parameters, lesions with a time window. neurorat has no plasticity to export.
+lesion multiplies the weights (a cut projection has no connections), a population lesion is the
+``lesionGain`` of its synapse and read-out (it scales the unit's output, so everything it
+projects to) and an input lesion scales the input's weights. What this static, deterministic
+form cannot hold is refused with :class:`NeuroMLError` before anything is written: spiking (LIF)
+populations, input noise, per-unit parameters, lesions with a time window. neurorat has no
+plasticity to export.
 
 The document holds the ODEs, not neurorat's discretisation (``method="zoh"`` or ``"euler"``).
 :func:`write_lems_selection_experiment` adds the standard five-phase salience schedule
-(:func:`neurorat.experiments.selection.experiment.standard_schedule`) as ``neuroratPulse`` inputs and writes
-a LEMS simulation that pylems (a LEMS simulator written by others; it integrates by forward
-Euler) runs; :func:`run_lems` runs it and returns the recorded outputs. pylems cannot run
-NeuroML's continuous projections itself (it has no per-connection coupling), so that file is a
-flattened form of the written documents: they are read back (the network with libNeuroML, the
-definitions with pylems), each component's LEMS dynamics is copied once per unit and each
-connection becomes a term of its target's input sum. :func:`write_lems_simulation` does the same
-for any circuit and input arrays.
+(:func:`neurorat.experiments.selection.experiment.standard_schedule`) as ``pulseGenerator``
+inputs and writes the jNeuroML simulation and a flattened one for pylems (a LEMS simulator
+written by others, forward Euler; it cannot run NeuroML's networks: :mod:`neurorat.exchange.
+neuroml_flat`); :func:`run_jneuroml` and :func:`run_lems` run them and return the recorded
+outputs. :func:`write_lems_simulation` does the same for any circuit and input arrays.
 
-The ComponentTypes are written so that pylems 0.6.9 runs them unchanged: no
-``ConditionalDerivedVariable`` (pylems reads one a step late from other expressions and cannot
-order one with a default case), no ``H()`` (undefined in pylems' generated code), and explicit
+The ComponentTypes are written so that pylems 0.6.9 could run them unchanged: no
+``ConditionalDerivedVariable``, no ``H()`` (undefined in pylems' generated code), and explicit
 parentheses after a function call (pylems parses ``a - abs(b) + c`` as ``a - (abs(b) + c)``).
 """
 
@@ -56,187 +91,77 @@ from neurorat._core.atomic import atomic_path
 from neurorat.errors import NeuroMLError
 
 DEFINITIONS_SUFFIX = ".lems.xml"
-"""The definitions of ``bg.nml`` are written to ``bg.lems.xml`` (:func:`definitions_path`)."""
+"""The components of ``bg.nml``'s new types are written to ``bg.lems.xml``
+(:func:`definitions_path`)."""
 
-SILENT_SYNAPSE = "silent_rate_synapse"
-RATE_SYNAPSE = "rate_synapse"
-"""Ids of the pre- and postsynaptic components of every continuous connection."""
+LATCHED_END = "latched_end"
+"""The presynaptic end of a connection from a unit that comes before its target: NeuroML's
+``silentSynapse`` (it adds no current and holds a copy of its unit's ``v`` taken before the
+unit's update)."""
 
+LIVE_END = "live_end"
+"""The presynaptic end of a connection from a unit that comes after its target (or is the
+target): a ``neuroratLiveEnd`` (no current, no copy: its peer reads the unit's ``v``)."""
+
+THRESHOLD = "1e30 V"
+"""The firing threshold of every unit's ``iafCell``: never reached, so the cell never fires."""
 
 _LEMS_NS = "http://www.neuroml.org/lems/0.7.6"
 
-COMPONENT_TYPES = """\
-<Lems>
-  <ComponentType name="neuroratOutputFunction"
-      description="Output function of a rate unit: y = f(a) of the activation a of its unit">
-    <Requirement name="a" dimension="none"/>
-    <Exposure name="y" dimension="none"/>
-  </ComponentType>
-  <ComponentType name="neuroratRamp" extends="neuroratOutputFunction"
-      description="y = clip(slope (a - threshold), 0, 1) (neurorat.populations.Ramp), written
-                   (|z| - |z - 1| + 1) / 2 with z = slope (a - threshold)">
-    <Parameter name="threshold" dimension="none"/>
-    <Parameter name="slope" dimension="none"/>
-    <Dynamics>
-      <DerivedVariable name="z" dimension="none" value="slope * (a - threshold)"/>
-      <DerivedVariable name="y" dimension="none" exposure="y"
-          value="((abs(z) - abs(z - 1)) + 1) / 2"/>
-    </Dynamics>
-  </ComponentType>
-  <ComponentType name="neuroratSigmoid" extends="neuroratOutputFunction"
-      description="y = 1 / (1 + exp(-gain (a - threshold))) (neurorat.populations.Sigmoid)">
-    <Parameter name="gain" dimension="none"/>
-    <Parameter name="threshold" dimension="none"/>
-    <Dynamics>
-      <DerivedVariable name="y" dimension="none" exposure="y"
-          value="1 / (1 + exp(0 - gain * (a - threshold)))"/>
-    </Dynamics>
-  </ComponentType>
-  <ComponentType name="neuroratRectified" extends="neuroratOutputFunction"
-      description="y = gain max(0, a - threshold) (neurorat.populations.Rectified), written
-                   gain (z + |z|) / 2 with z = a - threshold">
-    <Parameter name="threshold" dimension="none"/>
-    <Parameter name="gain" dimension="none"/>
-    <Dynamics>
-      <DerivedVariable name="z" dimension="none" value="a - threshold"/>
-      <DerivedVariable name="y" dimension="none" exposure="y" value="gain * (z + abs(z)) / 2"/>
-    </Dynamics>
-  </ComponentType>
-  <ComponentType name="neuroratLinear" extends="neuroratOutputFunction"
-      description="y = gain a (neurorat.populations.Linear)">
-    <Parameter name="gain" dimension="none"/>
-    <Dynamics>
-      <DerivedVariable name="y" dimension="none" exposure="y" value="gain * a"/>
-    </Dynamics>
-  </ComponentType>
-
-  <ComponentType name="neuroratRateCurrent"
-      description="Anything that adds a dimensionless input i to the unit it is attached to">
-    <Exposure name="i" dimension="none"/>
-  </ComponentType>
-  <ComponentType name="neuroratSilentRateSynapse" extends="neuroratRateCurrent"
-      description="Presynaptic end of a continuous connection: adds nothing to its unit (i = 0);
-                   its peer reads the unit's output y through it">
-    <Requirement name="y" dimension="none"/>
-    <Dynamics>
-      <DerivedVariable name="i" dimension="none" exposure="i" value="0"/>
-    </Dynamics>
-  </ComponentType>
-  <ComponentType name="neuroratRateSynapse" extends="neuroratRateCurrent"
-      description="Postsynaptic end of a continuous connection: i = weight * ypeer, ypeer
-                   the output y of the presynaptic unit, read through the connection's other
-                   end (its peer, a neuroratSilentRateSynapse on the presynaptic unit)">
-    <Property name="weight" dimension="none" defaultValue="1"/>
-    <InstanceRequirement name="peer" type="neuroratRateCurrent"/>
-    <Dynamics>
-      <DerivedVariable name="ypeer" dimension="none" select="peer/y"/>
-      <DerivedVariable name="i" dimension="none" exposure="i" value="weight * ypeer"/>
-    </Dynamics>
-  </ComponentType>
-  <ComponentType name="neuroratPulse" extends="neuroratRateCurrent"
-      description="Piecewise-constant input: i = amplitude for delay &lt; t &lt;= delay +
-                   duration, else 0; c = ceil((t - delay) / duration) is 1 in the pulse, so
-                   i = amplitude max(0, 1 - |c - 1|)">
-    <Parameter name="delay" dimension="time"/>
-    <Parameter name="duration" dimension="time"/>
-    <Parameter name="amplitude" dimension="none"/>
-    <EventPort name="in" direction="in"/>
-    <Dynamics>
-      <DerivedVariable name="c" dimension="none" value="ceil((t - delay) / duration)"/>
-      <DerivedVariable name="i" dimension="none" exposure="i"
-          value="amplitude * ((1 - abs(c - 1)) + abs(1 - abs(c - 1))) / 2"/>
-    </Dynamics>
-  </ComponentType>
-
-  <ComponentType name="neuroratLeakyIntegrator"
-      description="Leaky-integrator rate unit (neurorat.populations.LeakyIntegrator):
-                   tau da/dt = u - a with u the sum of its inputs; output y = lesionGain f(a),
-                   f its output function">
-    <Parameter name="tau" dimension="time"/>
-    <Parameter name="initial" dimension="none"/>
-    <Parameter name="lesionGain" dimension="none"/>
-    <Child name="output" type="neuroratOutputFunction"/>
-    <Attachments name="synapses" type="neuroratRateCurrent"/>
-    <Exposure name="a" dimension="none"/>
-    <Exposure name="u" dimension="none"/>
-    <Exposure name="y" dimension="none"/>
-    <Dynamics>
-      <StateVariable name="a" dimension="none" exposure="a"/>
-      <DerivedVariable name="u" dimension="none" exposure="u" select="synapses[*]/i"
-          reduce="add"/>
-      <DerivedVariable name="f" dimension="none" select="output/y"/>
-      <DerivedVariable name="y" dimension="none" exposure="y" value="lesionGain * f"/>
-      <TimeDerivative variable="a" value="(u - a) / tau"/>
-      <OnStart>
-        <StateAssignment variable="a" value="initial"/>
-      </OnStart>
-    </Dynamics>
-  </ComponentType>
-  <ComponentType name="neuroratInput"
-      description="A circuit input unit: y = lesionGain x with x the sum of its inputs (e.g.
-                   neuroratPulse components attached by explicitInput; 0 without any)">
-    <Parameter name="lesionGain" dimension="none"/>
-    <Attachments name="synapses" type="neuroratRateCurrent"/>
-    <EventPort name="out" direction="out"
-        description="never emits (t &lt; 0 never holds): NeuroML's explicitInput connects an
-                     input through an event connection, which needs a port at both ends"/>
-    <Exposure name="y" dimension="none"/>
-    <Dynamics>
-      <DerivedVariable name="x" dimension="none" select="synapses[*]/i" reduce="add"/>
-      <DerivedVariable name="y" dimension="none" exposure="y" value="lesionGain * x"/>
-      <OnCondition test="t .lt. 0">
-        <EventOut port="out"/>
-      </OnCondition>
-    </Dynamics>
-  </ComponentType>
-</Lems>
-"""
-"""The LEMS ComponentTypes of every export (the head of the definitions file)."""
-
-_SIMULATION_TYPES = """\
-<Lems>
-  <ComponentType name="Simulation">
-    <Parameter name="length" dimension="time"/>
-    <Parameter name="step" dimension="time"/>
-    <ComponentReference name="target" type="Component"/>
-    <Children name="outputs" type="OutputFile"/>
-    <Dynamics>
-      <StateVariable name="t" dimension="time"/>
-    </Dynamics>
-    <Simulation>
-      <Run component="target" variable="t" increment="step" total="length"/>
-    </Simulation>
-  </ComponentType>
-  <ComponentType name="OutputFile">
-    <Text name="path"/>
-    <Text name="fileName"/>
-    <Children name="columns" type="OutputColumn"/>
-    <Simulation>
-      <DataWriter path="path" fileName="fileName"/>
-    </Simulation>
-  </ComponentType>
-  <ComponentType name="OutputColumn">
-    <Path name="quantity"/>
-    <Simulation>
-      <Record quantity="quantity"/>
-    </Simulation>
-  </ComponentType>
-</Lems>
-"""
-
-_OUTPUTS = {
-    "Ramp": ("neuroratRamp", ("threshold", "slope")),
-    "Sigmoid": ("neuroratSigmoid", ("gain", "threshold")),
-    "Rectified": ("neuroratRectified", ("threshold", "gain")),
-    "Linear": ("neuroratLinear", ("gain",)),
+OUTPUT_FUNCTIONS = {
+    "Ramp": (
+        ("threshold", "slope"),
+        (("z", "slope * (x - threshold)"),),
+        "((abs(z) - abs(z - 1)) + 1) / 2",
+        "clip(slope (x - threshold), 0, 1) (neurorat.populations.Ramp), written "
+        "(|z| - |z - 1| + 1) / 2 with z = slope (x - threshold)",
+    ),
+    "Sigmoid": (
+        ("gain", "threshold"),
+        (),
+        "1 / (1 + exp(0 - gain * (x - threshold)))",
+        "1 / (1 + exp(-gain (x - threshold))) (neurorat.populations.Sigmoid)",
+    ),
+    "Rectified": (
+        ("threshold", "gain"),
+        (("z", "x - threshold"),),
+        "gain * (z + abs(z)) / 2",
+        "gain max(0, x - threshold) (neurorat.populations.Rectified), written gain (z + |z|) / 2 "
+        "with z = x - threshold",
+    ),
+    "Linear": (("gain",), (), "gain * x", "gain x (neurorat.populations.Linear)"),
 }
-"""neurorat output function class -> (its ComponentType, its parameters)."""
+"""neurorat output function class -> (its parameters, intermediate LEMS derived variables, the
+LEMS expression of ``f(x)``, its description)."""
+
+NEUROML_CORE_TYPES = (
+    "NeuroMLCoreDimensions.xml",
+    "Cells.xml",
+    "Synapses.xml",
+    "Networks.xml",
+    "Inputs.xml",
+    "Simulation.xml",
+)
+"""NeuroML's core LEMS files a jNeuroML simulation includes (jNeuroML finds them in its jar):
+the dimensions and units, and the cell, synapse, network, input and Simulation types."""
 
 _ID = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
+def synapse_type(function: str) -> str:
+    """The ComponentType of the postsynaptic end of connections from units with output
+    ``function`` (``"Ramp"`` -> ``"neuroratRampSynapse"``)."""
+    return f"neurorat{function}Synapse"
+
+
+def output_type(function: str) -> str:
+    """The ComponentType of the read-out of units with output ``function``
+    (``"Ramp"`` -> ``"neuroratRampOutput"``)."""
+    return f"neurorat{function}Output"
+
+
 def definitions_path(path) -> Path:
-    """The LEMS definitions file written next to the NeuroML document ``path``
+    """The LEMS file of components written next to the NeuroML document ``path``
     (``bg.nml`` -> ``bg.lems.xml``)."""
     path = Path(path)
     return path.with_name(path.stem + DEFINITIONS_SUFFIX)
@@ -258,10 +183,10 @@ def pylems_path(lems) -> Path:
 
 def to_neuroml(circuit, path, *, lesion=None, duration: float = 1.0, dt: float = 0.001) -> Path:
     """Write ``circuit`` (with ``lesion`` applied) as the NeuroML 2 document ``path`` (``.nml``),
-    its LEMS definitions :func:`definitions_path` (``.lems.xml``) and a jNeuroML simulation
-    :func:`simulation_path` (``LEMS_<name>.xml``: ``duration`` seconds at time step ``dt``
-    without external input, every unit's output ``y`` written to ``<name>.dat``, which
-    ``pynml LEMS_<name>.xml -nogui`` runs as it is); returns ``path``.
+    the LEMS file of its new types' components :func:`definitions_path` (``.lems.xml``) and a
+    jNeuroML simulation :func:`simulation_path` (``LEMS_<name>.xml``: ``duration`` seconds at time
+    step ``dt`` without external input, every unit's output ``y`` written to ``<name>.dat``,
+    which ``pynml LEMS_<name>.xml -nogui`` runs as it is); returns ``path``.
 
     ``lesion`` is a :class:`~neurorat.Lesion` or its string form (``"stn=0.5+gpe->stn"``,
     ``"dopamine=0.05"``); it must hold for the whole run (no time window). Raises
@@ -305,21 +230,20 @@ def write_lems_simulation(
     ``inputs`` maps circuit input names to arrays ``(steps, size)``, sample ``k`` being the
     input over step ``k`` (from ``k dt`` to ``(k + 1) dt``), as for :func:`neurorat.simulate`;
     inputs not given are zero. Writes ``circuit.nml`` and ``circuit.lems.xml`` (as
-    :func:`to_neuroml`, plus one ``neuroratPulse`` per run of constant nonzero input of a
-    unit, attached by ``explicitInput``), ``LEMS_<name>.xml``: a ``Simulation`` of time step
-    ``dt`` over the inputs' steps that includes NeuroML's core types and the two files and
-    records every unit's output ``y`` (columns ``<population>_<unit>``, written to
-    ``<name>.dat``), and its flattened form for pylems (module docstring). Pulses start and end
-    half a step off the time grid, so a simulator that sums ``dt`` in floating point switches
-    on the intended step.
+    :func:`to_neuroml`; each input unit's ``compoundInput`` holds one ``pulseGenerator`` per run
+    of constant nonzero input), ``LEMS_<name>.xml``: a ``Simulation`` of time step ``dt`` over
+    the inputs' steps that includes NeuroML's core types and the two files and records every
+    unit's output ``y`` (columns ``<population>_<unit>``, written to ``<name>.dat``), and its
+    flattened form for pylems. Pulses start and end half a step off the time grid, so a
+    simulator that sums ``dt`` in floating point switches on the intended step.
 
     Samples: in pylems a population's sample at ``t`` is its output after ``t / dt`` steps
     (the sample neurorat labels ``t``); jNeuroML (jLEMS) writes a derived variable such as ``y``
     as evaluated before the step's update, so its sample at ``t + dt`` is neurorat's at ``t``
-    (:func:`run_jneuroml` returns it so aligned). An input's sample at ``t`` is its value over
-    the step from ``t`` (neurorat labels it by the step's end, ``t + dt``)."""
+    (:func:`run_jneuroml` returns it so aligned)."""
     from neurorat._core.names import unknown_name_message
     from neurorat.circuits.compiler import check_dt
+    from neurorat.exchange.neuroml_flat import flat_simulation
 
     dt = check_dt(dt)
     if not isinstance(name, str) or not _ID.match(name):
@@ -350,14 +274,14 @@ def write_lems_simulation(
         raise NeuroMLError(f"{folder} is a file; expected a folder to write the simulation into")
     spec = _export(circuit, lesion)
     for key, array in arrays.items():
-        spec.pulses += _pulses(array, dt, spec.ids[key], len(spec.pulses))
+        spec.pulses[spec.ids[key]] = _pulses(array, dt)
     nml = folder / "circuit.nml"
     _write(spec, nml)
     n_steps = steps.pop()
     lems = folder / f"LEMS_{name}.xml"
     with atomic_path(lems) as tmp:
         tmp.write_text(_native_simulation(nml, spec, dt, n_steps, f"{name}.dat"))
-    text = _flat_simulation(nml, dt, n_steps, f"{name}.dat")
+    text = flat_simulation(nml, dt, n_steps, f"{name}.dat")
     with atomic_path(pylems_path(lems)) as tmp:
         tmp.write_text(text)
     return lems
@@ -419,36 +343,31 @@ def run_lems(path) -> dict[str, np.ndarray]:
     if not columns:
         raise NeuroMLError(f"{path} records nothing")
     first = next(iter(columns.values()))
-    out = {"t": np.array([t for t, _ in first])}
+    series = {name: np.array([v for _, v in values], dtype=float) for name, values in
+              columns.items()}  # fmt: skip
+    return {"t": np.array([t for t, _ in first]), **_group(series)}
+
+
+def _group(series: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Columns ``<population>_<unit>`` stacked into one ``(time, unit)`` array per population
+    (other columns under their own name)."""
+    out: dict[str, np.ndarray] = {}
     groups: dict[str, dict[int, np.ndarray]] = {}
-    for name, values in columns.items():
-        series = np.array([v for _, v in values], dtype=float)
+    for name, values in series.items():
         base, _, index = name.rpartition("_")
         if base and index.isdigit():
-            groups.setdefault(base, {})[int(index)] = series
+            groups.setdefault(base, {})[int(index)] = values
         else:
-            out[name] = series
+            out[name] = values
     for base, units in groups.items():
         out[base] = np.stack([units[i] for i in sorted(units)], axis=1)
     return out
 
 
-NEUROML_CORE_TYPES = (
-    "NeuroMLCoreDimensions.xml",
-    "Cells.xml",
-    "Networks.xml",
-    "Inputs.xml",
-    "Simulation.xml",
-)
-"""NeuroML's core LEMS files a jNeuroML simulation includes (jNeuroML finds them in its jar):
-the dimensions and units, and the network, population, projection, input and Simulation
-types the document uses."""
-
-
 def _native_simulation(nml: Path, spec, dt: float, steps: int, output_file: str) -> str:
-    """``LEMS_<name>.xml``: NeuroML's core types, the definitions and the document, and a
-    ``Simulation`` of ``steps`` steps plus one (jNeuroML runs while t < length, and writes derived
-    variables one step late, :func:`run_jneuroml`) recording every unit's ``y``."""
+    """``LEMS_<name>.xml``: NeuroML's core types, the document and the components of its new
+    types, and a ``Simulation`` of ``steps`` steps plus one (jNeuroML writes derived variables
+    one step late, :func:`run_jneuroml`) recording every unit's ``y``."""
     root = ET.Element("Lems", xmlns=_LEMS_NS)
     root.append(
         ET.Comment(
@@ -461,8 +380,8 @@ def _native_simulation(nml: Path, spec, dt: float, steps: int, output_file: str)
     ET.SubElement(root, "Target", component="simulation")
     for core in NEUROML_CORE_TYPES:
         ET.SubElement(root, "Include", file=core)
-    ET.SubElement(root, "Include", file=definitions_path(nml).name)
     ET.SubElement(root, "Include", file=nml.name)
+    ET.SubElement(root, "Include", file=definitions_path(nml).name)
     simulation = ET.SubElement(
         root,
         "Simulation",
@@ -472,13 +391,19 @@ def _native_simulation(nml: Path, spec, dt: float, steps: int, output_file: str)
         target="network",
     )
     output = ET.SubElement(simulation, "OutputFile", id="outputs", fileName=output_file)
-    for nid, _, size, *_ in spec.units:
-        for i in range(size):
+    for pop in spec.populations:
+        for i in range(pop.size):
             ET.SubElement(
-                output, "OutputColumn", id=f"{nid}_{i}", quantity=f"{nid}/{i}/{nid}__unit/y"
+                output, "OutputColumn", id=f"{pop.id}_{i}", quantity=read_out_path(pop.id, i)
             )
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
+
+
+def read_out_path(population: str, unit: int) -> str:
+    """The LEMS path of the output ``y`` of ``unit`` of ``population`` (a NeuroML id): its
+    read-out, the attachment ``<population>__output`` of its cell."""
+    return f"{population}/{unit}/{population}__unit/synapses:{population}__output:0/y"
 
 
 def run_jneuroml(path) -> dict[str, np.ndarray]:
@@ -514,33 +439,47 @@ def run_jneuroml(path) -> dict[str, np.ndarray]:
     if not ok or not data_file.exists():
         raise NeuroMLError(f"jNeuroML failed to run {path} (run `pynml {path.name} -nogui`)")
     table = np.loadtxt(data_file, ndmin=2)
-    out = {"t": table[:-1, 0]}
-    groups: dict[str, dict[int, np.ndarray]] = {}
-    for k, name in enumerate(columns):
-        series = table[1:, k + 1]
-        base, _, index = name.rpartition("_")
-        if base and index.isdigit():
-            groups.setdefault(base, {})[int(index)] = series
-        else:
-            out[name] = series
-    for base, units in groups.items():
-        out[base] = np.stack([units[i] for i in sorted(units)], axis=1)
-    return out
+    series = {name: table[1:, k + 1] for k, name in enumerate(columns)}
+    return {"t": table[:-1, 0], **_group(series)}
 
 
 # ------------------------------------------------------------------------------ export
 
 
 @dataclasses.dataclass
+class _Population:
+    id: str
+    name: str
+    size: int
+    area: str | None
+    dim: str
+    tau: str
+    initial: str
+    gain: str
+    function: str  # the output function's class name (a key of OUTPUT_FUNCTIONS)
+    parameters: dict  # output function parameter -> text
+
+
+@dataclasses.dataclass
+class _Input:
+    id: str
+    name: str
+    size: int
+    dim: str
+
+
+@dataclasses.dataclass
 class _Export:
-    """Everything the two files hold, checked and computed before anything is written."""
+    """Everything the files hold, checked and computed before anything is written."""
 
     name: str
     notes: str
     ids: dict  # input or population name -> NeuroML id
-    units: list  # (id, name, size, area, dim, component element)
+    inputs: list  # _Input
+    populations: list  # _Population, in the document's (and jLEMS's update) order
     projections: list  # (id, name, pre id, post id, [(pre unit, post unit, weight text)])
-    pulses: list = dataclasses.field(default_factory=list)  # (id, target id, unit, attrs)
+    input_projections: list  # (id, name, input id, target id, [(input unit, unit, weight)])
+    pulses: dict = dataclasses.field(default_factory=dict)  # input id -> [(unit, attrs)]
 
 
 def _export(circuit, lesion) -> _Export:
@@ -569,35 +508,42 @@ def _export(circuit, lesion) -> _Export:
     values = resolved.parameter_values()
     ids = _ids(circuit)
 
-    units = []
-    for name, spec in circuit.inputs.items():
-        component = ET.Element("neuroratInput", id=f"{ids[name]}__unit")
-        component.set("lesionGain", _number(gains[name]))
-        units.append((ids[name], name, spec.size, None, spec.dim, component))
-    for name, spec in circuit.populations.items():
-        component = _population_component(name, ids[name], circuit.population(name), gains[name])
-        units.append((ids[name], name, spec.n, spec.area, spec.dim, component))
-
-    sizes = {name: size for _, name, size, *_ in units}
-    projections, lines = [], []
+    inputs = [_Input(ids[n], n, s.size, s.dim) for n, s in circuit.inputs.items()]
+    populations = [
+        _population(name, ids[name], spec, circuit.population(name), gains[name])
+        for name, spec in circuit.populations.items()
+    ]
+    sizes = {i.name: i.size for i in inputs} | {p.name: p.size for p in populations}
+    projections, input_projections, lines = [], [], []
     for name, p in circuit.projections.items():
         weight = np.asarray(circuit.weight(name), np.float32) * np.float32(gains[name])
         factor = np.float32(1.0)
         for parameter, k in p.modulation:
             factor = factor * (np.float32(1.0) + np.float32(k) * np.float32(values[parameter]))
         weight = weight * factor
+        from_input = p.source in circuit.inputs
+        if from_input:  # an input's lesion gain scales what it delivers
+            weight = weight * gains[p.source]
         entries = _expand(p.pattern, weight, sizes[p.source], sizes[p.target])
         pid = _projection_id(name)
         modulation = "".join(
             f" x (1 {'-' if k < 0 else '+'} {abs(k):g} {m})" for m, k in p.modulation
         )
-        lesioned = "" if gains[name] == 1 else f" x lesion gain {_number(gains[name])}"
-        lines.append(
-            f"  {pid}: {name} ({p.pattern}{modulation}{lesioned}), {len(entries)} connections"
-        )
+        lesions = [f"lesion gain {_number(gains[name])}"] if gains[name] != 1 else []
+        if from_input and gains[p.source] != 1:
+            lesions.append(f"input lesion gain {_number(gains[p.source])}")
+        lesions = "".join(f" x {x}" for x in lesions)
+        kind = "input lists" if from_input else "continuous connections"
+        lines.append(f"  {pid}: {name} ({p.pattern}{modulation}{lesions}), {len(entries)} {kind}")
         if entries:
-            projections.append((pid, name, ids[p.source], ids[p.target], entries))
-    if len({pid for pid, *_ in projections} | set(ids.values())) != len(projections) + len(ids):
+            (input_projections if from_input else projections).append(
+                (pid, name, ids[p.source], ids[p.target], entries)
+            )
+    taken = set(ids.values())
+    written = [pid for pid, *_ in projections]
+    written += [f"{pid}__{j}" for pid, *_, entries in input_projections for j in
+                sorted({e[0] for e in entries})]  # fmt: skip
+    if len(set(written) | taken) != len(written) + len(taken):
         raise NeuroMLError(
             "projection ids collide with population ids after replacing characters NeuroML "
             "ids do not allow; rename the circuit's populations or projections"
@@ -609,17 +555,25 @@ def _export(circuit, lesion) -> _Export:
             "(neurorat.exchange.neuroml.to_neuroml).",
             f"Lesion applied at export: {parsed}. Circuit parameters: {parameters}; modulated "
             "weights are written at these values (weight x (1 + k parameter)).",
-            "Components and their LEMS ComponentTypes are in the definitions file "
-            f"<name>{DEFINITIONS_SUFFIX} next to this file.",
+            "Each rate unit is an iafCell whose membrane potential is the unit's activation "
+            "(1 V for 1; C = tau in F, leak conductance 1 S, so C dv/dt = gL (E - v) + iSyn is "
+            "tau da/dt = u - a, 1 A of input for 1); its threshold is never reached. A "
+            "connection's postsynaptic end <source>__synapse adds weight x lesionGain x f(v of "
+            "the source unit), f the source's output function; the read-out <population>__output "
+            "of each unit exposes its output y = lesionGain f(a). Those components (of the "
+            "ComponentTypes defined below) are in the LEMS file <name>"
+            f"{DEFINITIONS_SUFFIX} next to this file.",
+            "Circuit inputs are compoundInputs <input>_<unit>, delivered by inputLists whose "
+            "inputW weights are the input projections' weights.",
             "Projections (id: neurorat name (pattern), connections written):",
             *lines,
         ]
     )
-    return _Export(circuit.name, notes, ids, units, projections)
+    return _Export(circuit.name, notes, ids, inputs, populations, projections, input_projections)
 
 
-def _population_component(name, nid, pop, gain) -> ET.Element:
-    """The ``neuroratLeakyIntegrator`` element of population ``name``, or NeuroMLError."""
+def _population(name, nid, spec, pop, gain) -> _Population:
+    """The checked, written form of population ``name``, or NeuroMLError."""
     kind = type(pop).__name__
     if getattr(pop, "spiking", False):
         raise NeuroMLError(
@@ -640,20 +594,26 @@ def _population_component(name, nid, pop, gain) -> ET.Element:
         )
     function = pop.output_function
     fkind = type(function).__name__
-    if fkind not in _OUTPUTS:
+    if fkind not in OUTPUT_FUNCTIONS:
         raise NeuroMLError(
             f"population {name!r} has output function {fkind}; the NeuroML export knows "
-            + ", ".join(_OUTPUTS)
+            + ", ".join(OUTPUT_FUNCTIONS)
         )
-    component = ET.Element("neuroratLeakyIntegrator", id=f"{nid}__unit")
-    component.set("tau", _number(_scalar(name, "tau", pop.tau)) + "s")
-    component.set("initial", _number(_scalar(name, "initial", pop.initial)))
-    component.set("lesionGain", _number(gain))
-    ctype, fields = _OUTPUTS[fkind]
-    output = ET.SubElement(component, "output", type=ctype, id=f"{nid}__output")
-    for field in fields:
-        output.set(field, _number(_scalar(name, f"{fkind} {field}", getattr(function, field))))
-    return component
+    fields = OUTPUT_FUNCTIONS[fkind][0]
+    return _Population(
+        id=nid,
+        name=name,
+        size=int(spec.n),
+        area=spec.area,
+        dim=spec.dim,
+        tau=_number(_scalar(name, "tau", pop.tau)),
+        initial=_number(_scalar(name, "initial", pop.initial)),
+        gain=_number(gain),
+        function=fkind,
+        parameters={
+            f: _number(_scalar(name, f"{fkind} {f}", getattr(function, f))) for f in fields
+        },
+    )
 
 
 def _expand(pattern, weight, n_pre, n_post) -> list[tuple[int, int, str]]:
@@ -701,9 +661,13 @@ def _projection_id(name) -> str:
     return re.sub(r"\W", "_", name)
 
 
-def _pulses(array, dt, target, first=0) -> list:
-    """One ``neuroratPulse`` per run of constant nonzero input of a unit (numbered from
-    ``first``)."""
+def _pulses(array, dt) -> list:
+    """``(unit, pulseGenerator attributes)`` for every run of constant nonzero input of a unit,
+    samples ``start`` to ``stop - 1``: on from ``(start + 0.5) dt`` to ``(stop + 0.5) dt``.
+    jLEMS advances its clock before each step (it computes the step from ``t`` to ``t + dt``
+    with the time ``t + dt``), so this pulse acts on the steps ``start`` to ``stop - 1``, as
+    neurorat's input sample ``k`` acts on step ``k``; the half step keeps the edges off the
+    time grid, which jLEMS reaches by summing ``dt``."""
     pulses = []
     for unit in range(array.shape[1]):
         column = array[:, unit]
@@ -712,75 +676,259 @@ def _pulses(array, dt, target, first=0) -> list:
             if k == len(column) or column[k] != column[start]:
                 if column[start] != 0:
                     attrs = {
-                        "delay": f"{(start - 0.5) * dt:.12g}s",
-                        "duration": f"{(k - start) * dt:.12g}s",
-                        "amplitude": _number(column[start]),
+                        "delay": f"{(start + 0.5) * dt:.12g} s",
+                        "duration": f"{(k - start) * dt:.12g} s",
+                        "amplitude": f"{_number(column[start])} A",
                     }
-                    pulse_id = f"{target}_{unit}__pulse{first + len(pulses)}"
-                    pulses.append((pulse_id, target, unit, attrs))
+                    pulses.append((unit, attrs))
                 start = k
     return pulses
+
+
+def _jlems_order(spec: _Export) -> dict[tuple[str, int], int]:
+    """``(population id, unit) -> position`` in jLEMS's update order: the document's order of
+    populations, then of their instances."""
+    order = {}
+    for pop in spec.populations:
+        for i in range(pop.size):
+            order[(pop.id, i)] = len(order)
+    return order
+
+
+def _component_types(neuroml) -> list:
+    """The ComponentTypes of the export: a synapse and a read-out per output function, and the
+    presynaptic end that keeps no copy of its unit's ``v``."""
+    volt = neuroml.Constant(name="VOLT", dimension="voltage", value="1V")
+    amp = neuroml.Constant(name="AMP", dimension="current", value="1A")
+    types = []
+    for kind, (fields, steps, expression, description) in OUTPUT_FUNCTIONS.items():
+        parameters = [neuroml.Parameter(name=f, dimension="none") for f in fields]
+        parameters.append(neuroml.Parameter(name="lesionGain", dimension="none"))
+
+        def function(source, steps=steps, expression=expression):
+            return [
+                neuroml.DerivedVariable(name="x", dimension="none", value=f"{source} / VOLT"),
+                *(neuroml.DerivedVariable(name=n, dimension="none", value=v) for n, v in steps),
+                neuroml.DerivedVariable(name="f", dimension="none", value=expression),
+            ]
+
+        types.append(
+            neuroml.ComponentType(
+                name=synapse_type(kind),
+                extends="baseGradedSynapse",
+                description=(
+                    "Postsynaptic end of a continuous connection from a unit with output "
+                    f"function f(x) = {description}: adds the current i = weight lesionGain "
+                    "f(vpeer / 1 V) (1 A), vpeer the v of the presynaptic unit, read through the "
+                    "connection's other end (peer)"
+                ),
+                Property=[
+                    neuroml.LEMS_Property(name="weight", dimension="none", default_value=1.0)
+                ],
+                Parameter=parameters,
+                Constant=[volt, amp],
+                Exposure=[neuroml.Exposure(name="i", dimension="current")],
+                InstanceRequirement=[
+                    neuroml.InstanceRequirement(name="peer", type="baseGradedSynapse")
+                ],
+                Dynamics=[
+                    neuroml.Dynamics(
+                        DerivedVariable=[
+                            neuroml.DerivedVariable(
+                                name="vpeer", dimension="voltage", select="peer/v"
+                            ),  # fmt: skip
+                            *function("vpeer"),
+                            neuroml.DerivedVariable(
+                                name="i",
+                                dimension="current",
+                                exposure="i",
+                                value="weight * lesionGain * f * AMP",
+                            ),  # fmt: skip
+                        ]
+                    )
+                ],
+            )
+        )
+        types.append(
+            neuroml.ComponentType(
+                name=output_type(kind),
+                extends="baseSynapse",
+                description=(
+                    f"Read-out of a unit with output function f(x) = {description}: exposes the "
+                    "unit's output y = lesionGain f(v / 1 V), v its activation; adds no current"
+                ),
+                Parameter=parameters,
+                Constant=[volt, amp],
+                Exposure=[
+                    neuroml.Exposure(name="i", dimension="current"),
+                    neuroml.Exposure(name="y", dimension="none"),
+                ],
+                Requirement=[neuroml.Requirement(name="v", dimension="voltage")],
+                Dynamics=[
+                    neuroml.Dynamics(
+                        DerivedVariable=[
+                            *function("v"),
+                            neuroml.DerivedVariable(
+                                name="y", dimension="none", exposure="y", value="lesionGain * f"
+                            ),  # fmt: skip
+                            neuroml.DerivedVariable(
+                                name="i", dimension="current", exposure="i", value="0 * AMP"
+                            ),  # fmt: skip
+                        ]
+                    )
+                ],
+            )
+        )
+    types.append(
+        neuroml.ComponentType(
+            name="neuroratLiveEnd",
+            extends="baseGradedSynapse",
+            description=(
+                "Presynaptic end of a continuous connection that adds no current and, unlike "
+                "silentSynapse, requires no v: its peer's select peer/v then reads the v of the "
+                "unit itself (jLEMS looks a name up in a component, then in its parent), not a "
+                "copy taken at the unit's last update"
+            ),
+            Property=[neuroml.LEMS_Property(name="weight", dimension="none", default_value=1.0)],
+            Constant=[amp],
+            Exposure=[neuroml.Exposure(name="i", dimension="current")],
+            Dynamics=[
+                neuroml.Dynamics(
+                    DerivedVariable=[
+                        neuroml.DerivedVariable(
+                            name="i", dimension="current", exposure="i", value="0 * AMP"
+                        )  # fmt: skip
+                    ]
+                )
+            ],
+        )
+    )
+    return types
 
 
 def _write(spec: _Export, path: Path) -> None:
     neuroml, writers = _require_neuroml()
     doc = neuroml.NeuroMLDocument(id=_document_id(spec.name), notes=spec.notes)
+    doc.silent_synapses.append(neuroml.SilentSynapse(id=LATCHED_END))
+    for pop in spec.populations:
+        doc.iaf_cells.append(
+            neuroml.IafCell(
+                id=f"{pop.id}__unit",
+                C=f"{pop.tau} F",
+                leak_conductance="1 S",
+                leak_reversal=f"{pop.initial} V",
+                thresh=THRESHOLD,
+                reset=f"{pop.initial} V",
+            )
+        )
+        if float(pop.initial) != 0:
+            doc.pulse_generators.append(
+                neuroml.PulseGenerator(
+                    id=f"{pop.id}__offset",
+                    delay="0 s",
+                    duration="1e30 s",
+                    amplitude=f"{_number(-np.float32(pop.initial))} A",
+                )
+            )
+    for source in spec.inputs:
+        pulses = spec.pulses.get(source.id, [])
+        for unit in range(source.size):
+            doc.compound_inputs.append(
+                neuroml.CompoundInput(
+                    id=f"{source.id}_{unit}",
+                    pulse_generators=[
+                        neuroml.PulseGenerator(id=f"{source.id}_{unit}__pulse{k}", **attrs)
+                        for k, (u, attrs) in enumerate(pulses)
+                        if u == unit
+                    ],
+                )
+            )
     network = neuroml.Network(id="network", notes=f"The circuit {spec.name!r}")
     doc.networks.append(network)
-    for nid, name, size, area, dim, component in spec.units:
-        properties = [neuroml.Property(tag="neurorat_name", value=name)]
-        properties.append(neuroml.Property(tag="unit_dim", value=dim))
-        if area is not None:
-            properties.append(neuroml.Property(tag="area", value=area))
+    for pop in spec.populations:
+        properties = [
+            neuroml.Property(tag="neurorat_name", value=pop.name),
+            neuroml.Property(tag="unit_dim", value=pop.dim),
+        ]
+        if pop.area is not None:
+            properties.append(neuroml.Property(tag="area", value=pop.area))
         network.populations.append(
             neuroml.Population(
-                id=nid,
-                component=component.get("id"),
-                size=size,
+                id=pop.id,
+                component=f"{pop.id}__unit",
+                size=pop.size,
                 type="populationList",
                 properties=properties,
                 instances=[
                     neuroml.Instance(id=i, location=neuroml.Location(x=i, y=0, z=0))
-                    for i in range(size)
+                    for i in range(pop.size)
                 ],
             )
         )
-    unit_component = {nid: component.get("id") for nid, *_, component in spec.units}
+    order = _jlems_order(spec)
     for pid, _, pre, post, entries in spec.projections:
         projection = neuroml.ContinuousProjection(
             id=pid, presynaptic_population=pre, postsynaptic_population=post
         )
         for k, (j, i, weight) in enumerate(entries):
+            latched = order[(pre, j)] < order[(post, i)]
             projection.continuous_connection_instance_ws.append(
                 neuroml.ContinuousConnectionInstanceW(
                     id=k,
-                    pre_cell=f"../{pre}/{j}/{unit_component[pre]}",
-                    post_cell=f"../{post}/{i}/{unit_component[post]}",
-                    pre_component=SILENT_SYNAPSE,
-                    post_component=RATE_SYNAPSE,
+                    pre_cell=f"../{pre}/{j}/{pre}__unit",
+                    post_cell=f"../{post}/{i}/{post}__unit",
+                    pre_component=LATCHED_END if latched else LIVE_END,
+                    post_component=f"{pre}__synapse",
                     weight=weight,
                 )
             )
         network.continuous_projections.append(projection)
-    for pulse_id, target, unit, _ in spec.pulses:
-        network.explicit_inputs.append(
-            neuroml.ExplicitInput(
-                target=f"{target}/{unit}/{unit_component[target]}",
-                input=pulse_id,
-                destination="synapses",
+    for pid, _, source, target, entries in spec.input_projections:
+        for j in sorted({e[0] for e in entries}):
+            network.input_lists.append(
+                neuroml.InputList(
+                    id=f"{pid}__{j}",
+                    populations=target,
+                    component=f"{source}_{j}",
+                    input_ws=[
+                        neuroml.InputW(
+                            id=k,
+                            target=f"../{target}/{i}/{target}__unit",
+                            destination="synapses",
+                            weight=float(weight),
+                        )
+                        for k, (_, i, weight) in enumerate(e for e in entries if e[0] == j)
+                    ],
+                )  # fmt: skip
             )
-        )
+    for pop in spec.populations:
+        for i in range(pop.size):
+            cell = f"{pop.id}/{i}/{pop.id}__unit"
+            if float(pop.initial) != 0:
+                network.explicit_inputs.append(
+                    neuroml.ExplicitInput(
+                        target=cell, input=f"{pop.id}__offset", destination="synapses"
+                    )  # fmt: skip
+                )
+            network.explicit_inputs.append(
+                neuroml.ExplicitInput(
+                    target=cell, input=f"{pop.id}__output", destination="synapses"
+                )  # fmt: skip
+            )
+    doc.ComponentType.extend(_component_types(neuroml))
 
-    root = ET.fromstring(COMPONENT_TYPES)
-    root.set("xmlns", _LEMS_NS)
-    for element in root.iter("ComponentType"):
-        element.set("description", " ".join(element.get("description", "").split()))
-    for *_, component in spec.units:
-        root.append(component)
-    ET.SubElement(root, "neuroratSilentRateSynapse", id=SILENT_SYNAPSE)
-    ET.SubElement(root, "neuroratRateSynapse", id=RATE_SYNAPSE)
-    for pulse_id, _, _, attrs in spec.pulses:
-        ET.SubElement(root, "neuroratPulse", id=pulse_id, **attrs)
+    root = ET.Element("Lems", xmlns=_LEMS_NS)
+    root.append(
+        ET.Comment(
+            f" The components of the new ComponentTypes that {path.name} defines and uses "
+            "(a NeuroML document can hold only components of NeuroML's core types). "
+        )
+    )
+    for pop in spec.populations:
+        values = {"lesionGain": pop.gain, **pop.parameters}
+        ET.SubElement(root, synapse_type(pop.function), id=f"{pop.id}__synapse", **values)
+        ET.SubElement(root, output_type(pop.function), id=f"{pop.id}__output", **values)
+    ET.SubElement(root, "neuroratLiveEnd", id=LIVE_END)
     ET.indent(root, space="  ")
 
     with atomic_path(definitions_path(path)) as tmp:
@@ -799,7 +947,7 @@ def _nml_path(path) -> Path:
     if path.suffix.lower() != ".nml":
         raise NeuroMLError(
             f"{str(path)!r} has extension {path.suffix or '(none)'!r}; a NeuroML document is "
-            "written to a '.nml' file (its LEMS definitions go next to it as '.lems.xml')"
+            "written to a '.nml' file (its LEMS components go next to it as '.lems.xml')"
         )
     if path.is_dir():
         raise NeuroMLError(f"{path} is a folder; expected a '.nml' file name")
@@ -850,259 +998,3 @@ def _require_pylems():
             "running or flattening LEMS needs pylems: pip install 'neurorat[exchange]' "
             "(or pip install pylems)"
         ) from None
-
-
-# ------------------------------------------------------------------------------ flattening
-
-
-@dataclasses.dataclass
-class _Flat:
-    """One LEMS ComponentType holding a whole network, built component by component."""
-
-    parameters: dict = dataclasses.field(default_factory=dict)  # name -> (value, dimension)
-    states: list = dataclasses.field(default_factory=list)
-    derived: dict = dataclasses.field(default_factory=dict)  # name -> expression
-    rates: dict = dataclasses.field(default_factory=dict)  # state -> d/dt expression
-    start: dict = dataclasses.field(default_factory=dict)  # state -> initial expression
-
-    def declare(self, fat, prefix, requirements, properties=None) -> dict[str, str]:
-        """Names of ``fat``'s (a pylems FatComponent) quantities in the flat type, its
-        requirements taken from ``requirements`` (the host unit's names)."""
-        table = dict(requirements)
-        for p in fat.parameters:
-            table[p.name] = self._parameter(prefix + p.name, p)
-        for p in fat.properties:
-            value = (properties or {}).get(p.name, p.default_value)
-            table[p.name] = prefix + p.name
-            self.parameters[prefix + p.name] = (_number(float(value)), "none")
-        dynamics = fat.dynamics
-        for s in dynamics.state_variables:
-            table[s.name] = prefix + s.name
-        for d in dynamics.derived_variables:
-            table[d.name] = prefix + d.name
-        for r in fat.requirements:
-            if r.name not in requirements:
-                raise NeuroMLError(f"nothing provides {r.name!r} required by {fat.id!r}")
-        for child in fat.child_components:
-            name = next(c.name for c in fat.children if c.type in child.types)
-            table[name] = self.component(child, f"{prefix}{name}__", table)
-        return table
-
-    def define(self, fat, table, attached=()) -> dict[str, str]:
-        """Add ``fat``'s dynamics under the names of ``table``; ``attached`` lists the tables
-        of the components attached to it."""
-        dynamics = fat.dynamics
-        handlers = [h for h in dynamics.event_handlers if not _never(h)]
-        if not all(type(h).__name__ == "OnStart" for h in handlers):
-            raise NeuroMLError(f"{fat.id!r}: only OnStart event handlers can be flattened")
-        if dynamics.regimes or dynamics.kinetic_schemes or dynamics.conditional_derived_variables:
-            raise NeuroMLError(
-                f"{fat.id!r}: regimes, kinetic schemes and conditional derived variables cannot "
-                "be flattened (pylems reads a conditional derived variable one step late)"
-            )
-        for s in dynamics.state_variables:
-            self.states.append(table[s.name])
-        for d in dynamics.derived_variables:
-            if d.value is not None:
-                self.derived[table[d.name]] = _rename(d.value, table)
-            elif d.reduce:
-                match = re.fullmatch(r"\w+\[\*\]/(\w+)", d.select)
-                if d.reduce != "add" or match is None:
-                    raise NeuroMLError(f"{fat.id!r}: cannot flatten select {d.select!r}")
-                terms = [t[match.group(1)] for t in attached]
-                self.derived[table[d.name]] = " + ".join(terms) if terms else "0"
-            else:  # a plain path: an alias of a child's quantity
-                head, _, exposure = d.select.partition("/")
-                source = table.get(head)
-                if not isinstance(source, dict) or exposure not in source:
-                    raise NeuroMLError(f"{fat.id!r}: cannot resolve select {d.select!r}")
-                self.derived[table[d.name]] = source[exposure]
-        for rate in dynamics.time_derivatives:
-            self.rates[table[rate.variable]] = _rename(rate.value, table)
-        for handler in handlers:
-            for action in handler.actions:
-                self.start[table[action.variable]] = _rename(action.value, table)
-        return table
-
-    def component(self, fat, prefix, requirements, properties=None):
-        """Declare and define a component that nothing is attached to."""
-        return self.define(fat, self.declare(fat, prefix, requirements, properties))
-
-    def _parameter(self, name, p) -> str:
-        if p.dimension not in ("none", "time"):
-            raise NeuroMLError(f"parameter {p.name!r} has dimension {p.dimension!r}")
-        unit = "s" if p.dimension == "time" else ""
-        self.parameters[name] = (_number(p.numeric_value) + unit, p.dimension)
-        return name
-
-    def ordered_derived(self) -> list[str]:
-        """Derived variables in dependency order (pylems then orders them in linear time)."""
-        done: list[str] = []
-        seen: set[str] = set()
-
-        def visit(name, stack=()):
-            if name in seen:
-                return
-            if name in stack:
-                raise NeuroMLError(f"derived variables depend on each other in a loop: {name}")
-            for token in _TOKEN.findall(self.derived[name]):
-                if token in self.derived:
-                    visit(token, (*stack, name))
-            seen.add(name)
-            done.append(name)
-
-        for name in self.derived:
-            visit(name)
-        return done
-
-
-def _never(handler) -> bool:
-    """An ``OnCondition`` that never holds (``t .lt. 0``) and only emits an event: the output
-    port an explicitInput needs, nothing to flatten."""
-    return (
-        type(handler).__name__ == "OnCondition"
-        and handler.test.replace(" ", "") == "t.lt.0"
-        and all(type(a).__name__ == "EventOut" for a in handler.actions)
-    )
-
-
-_TOKEN = re.compile(r"(?<![.\w])[A-Za-z_]\w*(?!\w|\s*\()")
-"""A name in a LEMS expression (not a function name, not the inside of ``.lt.``, not a number
-exponent)."""
-
-
-def read_definitions(nml):
-    """The LEMS definitions of the NeuroML document ``nml`` (:func:`definitions_path`) read by
-    pylems: a ``lems.model.model.Model``, not yet resolved.
-
-    Two things are added or left out so that pylems 0.6.9 can read the file: the dimension
-    ``time`` and unit ``s`` (a simulation file takes them from NeuroML's
-    ``NeuroMLCoreDimensions.xml``), and the ``InstanceRequirement`` ``peer`` of
-    ``neuroratRateSynapse`` is dropped (pylems raises "InstanceRequirement not yet implemented";
-    jNeuroML needs it to read the presynaptic output through a continuous connection)."""
-    import tempfile
-
-    import lems.api as lems
-    from lems.model.model import Model
-
-    _require_pylems()
-    text = definitions_path(nml).read_text()
-    text = re.sub(r"<InstanceRequirement [^>]*/>", "", text)
-    model = Model()
-    model.add(lems.Dimension("time", t=1))
-    model.add(lems.Unit("s", "s", "time", 0))
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / definitions_path(nml).name
-        path.write_text(text)
-        model.import_from_file(str(path))
-    return model
-
-
-def _rename(expression: str, table: Mapping[str, str]) -> str:
-    def replace(match):
-        name = match.group(0)
-        if name == "t":
-            return name
-        target = table.get(name)
-        if not isinstance(target, str):
-            raise NeuroMLError(f"unknown name {name!r} in LEMS expression {expression!r}")
-        return target
-
-    return _TOKEN.sub(replace, expression)
-
-
-def _flat_simulation(nml: Path, dt: float, steps: int, output_file: str) -> str:
-    """The flattened LEMS simulation of the NeuroML document ``nml`` and its definitions."""
-    _require_neuroml()
-    _require_pylems()
-    import neuroml.loaders
-
-    doc = neuroml.loaders.read_neuroml2_file(str(nml))
-    model = read_definitions(nml)
-    fat = model.resolve().fat_components
-    (network,) = doc.networks
-    flat = _Flat()
-
-    units, attached = {}, {}
-    for pop in network.populations:
-        for instance in pop.instances:
-            key = (pop.id, int(instance.id))
-            units[key] = flat.declare(fat[pop.component], f"{pop.id}__{instance.id}__", {})
-            attached[key] = []
-
-    def cell(path):  # "../stn/3/stn__unit" or "stn/3/stn__unit" -> ("stn", 3)
-        population, index, _ = path.removeprefix("../").split("/")
-        return population, int(index)
-
-    for projection in network.continuous_projections:
-        for c in projection.continuous_connection_instance_ws:
-            pre, post = cell(c.pre_cell), cell(c.post_cell)
-            prefix = f"{projection.id}__{c.id}__"
-            pre_end = flat.component(fat[c.pre_component], prefix + "pre__", units[pre])
-            post_end = flat.component(
-                fat[c.post_component],
-                prefix + "post__",
-                {**units[post], "peer": units[pre]},
-                properties={"weight": c.weight},
-            )
-            attached[pre].append(pre_end)
-            attached[post].append(post_end)
-    for explicit in network.explicit_inputs:
-        target = cell(explicit.target)
-        prefix = f"{target[0]}__{target[1]}__{explicit.input}__"
-        attached[target].append(flat.component(fat[explicit.input], prefix, units[target]))
-    for pop in network.populations:
-        for instance in pop.instances:
-            key = (pop.id, int(instance.id))
-            flat.define(fat[pop.component], units[key], attached[key])
-
-    root = ET.fromstring(_SIMULATION_TYPES)
-    root.insert(0, ET.Element("Target", component="simulation"))
-    root.insert(1, ET.Element("Dimension", name="time", t="1"))
-    root.insert(2, ET.Element("Unit", symbol="s", dimension="time", power="0"))
-    ctype = ET.SubElement(
-        root,
-        "ComponentType",
-        name="neuroratFlatNetwork",
-        description=f"{nml.name} and {definitions_path(nml).name} flattened for pylems",
-    )
-    recorded = [(f"{pid}_{i}", units[(pid, i)]["y"]) for pid, i in units]
-    for name, (_, dimension) in flat.parameters.items():
-        ET.SubElement(ctype, "Parameter", name=name, dimension=dimension)
-    for _, quantity in recorded:
-        ET.SubElement(ctype, "Exposure", name=quantity, dimension="none")
-    dynamics = ET.SubElement(ctype, "Dynamics")
-    for name in flat.states:
-        ET.SubElement(dynamics, "StateVariable", name=name, dimension="none")
-    exposed = {quantity for _, quantity in recorded}
-    for name in flat.ordered_derived():
-        exposure = {"exposure": name} if name in exposed else {}
-        ET.SubElement(
-            dynamics,
-            "DerivedVariable",
-            name=name,
-            dimension="none",
-            value=flat.derived[name],
-            **exposure,
-        )
-    for name, rate in flat.rates.items():
-        ET.SubElement(dynamics, "TimeDerivative", variable=name, value=rate)
-    if flat.start:
-        on_start = ET.SubElement(dynamics, "OnStart")
-        for name, value in flat.start.items():
-            ET.SubElement(on_start, "StateAssignment", variable=name, value=value)
-    values = {name: value for name, (value, _) in flat.parameters.items()}
-    ET.SubElement(root, "neuroratFlatNetwork", id="network", **values)
-    simulation = ET.SubElement(
-        root,
-        "Simulation",
-        id="simulation",
-        length=_number((steps + 0.5) * dt) + "s",
-        step=_number(dt) + "s",
-        target="network",
-    )
-    output = ET.SubElement(simulation, "OutputFile", id="outputs", path=".", fileName=output_file)
-    for column, quantity in recorded:
-        ET.SubElement(output, "OutputColumn", id=column, quantity=quantity)
-    ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"

@@ -27,7 +27,6 @@ from neurorat.exchange import (
 from neurorat.exchange.neuroml import (
     definitions_path,
     pylems_path,
-    read_definitions,
 )
 from neurorat.experiments.selection.experiment import standard_experiment
 from neurorat.lesion import LesionError
@@ -39,20 +38,55 @@ XSD = os.path.join(os.path.dirname(neuroml.__file__), "nml", "NeuroML_v2.3.1.xsd
 
 
 def read_back(nml):
-    """The written network (libNeuroML) and the definitions' components (pylems)."""
+    """The written document (libNeuroML) and the components of its new types, read from the
+    LEMS file next to it: ``{id: (type, {parameter: value})}``."""
     doc = neuroml.loaders.read_neuroml2_file(str(nml))
-    return doc.networks[0], read_definitions(nml).resolve().fat_components
+    root = lxml.etree.parse(str(definitions_path(nml))).getroot()
+    components = {
+        e.get("id"): (lxml.etree.QName(e).localname,
+                      {k: float(v) for k, v in e.attrib.items() if k != "id"})
+        for e in root if isinstance(e.tag, str)
+    }  # fmt: skip
+    return doc, components
 
 
-def file_weights(network) -> dict:
-    """``{(projection id, pre unit, post unit): weight}`` of every connection in the file."""
+def file_weights(doc) -> dict:
+    """``{(projection id, pre unit, post unit): weight}`` of every connection and input in the
+    file (an input list ``<projection>__<unit>`` holds the input unit's weights)."""
+    (network,) = doc.networks
+    order = [(p.id, int(i.id)) for p in network.populations for i in p.instances]
     out = {}
     for p in network.continuous_projections:
         for c in p.continuous_connection_instance_ws:
-            assert (c.pre_component, c.post_component) == ("silent_rate_synapse", "rate_synapse")
+            pre, post = (c.get_pre_cell_id(), c.get_post_cell_id())
             assert c.pre_cell.split("/")[1] == p.presynaptic_population
             assert c.post_cell.split("/")[1] == p.postsynaptic_population
-            out[(p.id, c.get_pre_cell_id(), c.get_post_cell_id())] = c.weight
+            assert c.post_component == f"{p.presynaptic_population}__synapse"
+            before = order.index((p.presynaptic_population, pre)) < order.index(
+                (p.postsynaptic_population, post)
+            )
+            assert c.pre_component == ("latched_end" if before else "live_end")
+            out[(p.id, pre, post)] = c.weight
+    for inputs in network.input_lists:
+        projection, _, unit = inputs.id.rpartition("__")
+        assert inputs.component == f"{projection.split('__')[0]}_{unit}"
+        for w in inputs.input_ws:
+            assert w.target.split("/")[1] == inputs.populations
+            out[(projection, int(unit), int(w.target.split("/")[2]))] = w.weight
+    return out
+
+
+def pulse_samples(doc, name, size, steps, dt) -> np.ndarray:
+    """The input samples ``(steps, size)`` the ``pulseGenerator`` s of the input ``name``'s
+    ``compoundInput`` s give, sample ``k`` at jLEMS's time of step ``k``, ``(k + 1) dt``."""
+    compounds = {c.id: c for c in doc.compound_inputs}
+    t = (np.arange(steps) + 1) * dt
+    out = np.zeros((steps, size), np.float32)
+    for unit in range(size):
+        for pulse in compounds[f"{name}_{unit}"].pulse_generators:
+            delay, duration = (float(getattr(pulse, k).split()[0]) for k in ("delay", "duration"))
+            on = (t >= delay) & (t < delay + duration)
+            out[on, unit] += np.float32(pulse.amplitude.split()[0])
     return out
 
 
@@ -88,33 +122,43 @@ def test_files_are_valid_neuroml_and_lems(exported):
     neuroml.utils.validate_neuroml2(str(path))  # libNeuroML's own validation
     schema = lxml.etree.XMLSchema(lxml.etree.parse(XSD))
     assert schema.validate(lxml.etree.parse(str(path))), schema.error_log
-    _, components = read_back(path)  # pylems parses and resolves the definitions
-    assert components["gpi__unit"].type == "neuroratLeakyIntegrator"
+    doc, components = read_back(path)
+    defined = {t.name for t in doc.ComponentType}
+    assert defined == {"neuroratLiveEnd"} | {
+        f"neurorat{f}{end}" for f in ("Ramp", "Sigmoid", "Rectified", "Linear")
+        for end in ("Synapse", "Output")
+    }  # fmt: skip
+    assert {kind for kind, _ in components.values()} <= defined  # every component's type
+    assert components["gpi__output"][0] == "neuroratRampOutput"
 
 
 def test_populations_parameters_and_weights_equal_the_circuit(exported):
     circuit, path = exported
-    network, components = read_back(path)
+    doc, components = read_back(path)
+    (network,) = doc.networks
+    cells = {c.id: c for c in doc.iaf_cells}
     populations = {p.id: p for p in network.populations}
-    assert list(populations) == ["salience", *circuit.populations]
+    assert list(populations) == list(circuit.populations)  # inputs are compoundInputs
+    assert [c.id for c in doc.compound_inputs] == [f"salience_{k}" for k in range(6)]
     for name, pop in populations.items():
         assert pop.size == 6 and [int(i.id) for i in pop.instances] == list(range(6))
         props = {p.tag: p.value for p in pop.properties}
         assert props["neurorat_name"] == name and props["unit_dim"] == "channel"
-        unit = components[pop.component]
-        values = {p.name: p.numeric_value for p in unit.parameters}
-        if name == "salience":
-            assert unit.type == "neuroratInput" and values == {"lesionGain": 1.0}
-            continue
         assert props["area"] == "basal_ganglia"
         population = circuit.population(name)
-        assert values == {"tau": population.tau, "initial": 0.0, "lesionGain": 1.0}
-        (output,) = unit.child_components
-        assert output.type == "neuroratRamp"
-        ramp = {p.name: p.numeric_value for p in output.parameters}
+        cell = cells[pop.component]
+        assert (cell.C, cell.leak_conductance) == (f"{population.tau:g} F", "1 S")
+        assert cell.leak_reversal == "0.0 V" and float(cell.thresh.split()[0]) >= 1e30
         function = population.output_function
-        assert ramp == {"threshold": function.threshold, "slope": function.slope}
-    written = file_weights(network)
+        for end in ("synapse", "output"):
+            kind, values = components[f"{name}__{end}"]
+            assert kind == f"neurorat{'Ramp'}{end.title()}"
+            assert values == {"lesionGain": 1.0, "threshold": pytest.approx(function.threshold),
+                              "slope": function.slope}  # fmt: skip
+    explicit = {(e.target, e.input) for e in network.explicit_inputs}
+    assert explicit == {(f"{p}/{i}/{p}__unit", f"{p}__output") for p in populations
+                        for i in range(6)}  # fmt: skip
+    written = file_weights(doc)
     expected = expected_weights(circuit, dopamine=0.2)
     assert written.keys() == expected.keys()
     assert len(written) == 6 * 7 + 2 * 36  # one_to_one x 7, the two diffuse STN projections
@@ -127,22 +171,24 @@ def test_populations_parameters_and_weights_equal_the_circuit(exported):
 def test_a_lesion_at_export_gives_the_lesioned_weights_and_gains(tmp_path):
     circuit = basal_ganglia(6)
     path = to_neuroml(circuit, tmp_path / "pd.nml", lesion="stn=0.5+gpe->stn+dopamine=0.05")
-    network, components = read_back(path)
-    gains = {p.id: components[p.component].parameters["lesionGain"].numeric_value
-             for p in network.populations}  # fmt: skip
-    assert gains == {"salience": 1.0, "striatum_d1": 1.0, "striatum_d2": 1.0, "stn": 0.5,
-                     "gpe": 1.0, "gpi": 1.0}  # fmt: skip
-    written = file_weights(network)
-    assert "gpe__stn" not in {p.id for p in network.continuous_projections}  # cut: no connection
+    doc, components = read_back(path)
+    gains = {n: components[f"{n}__{end}"][1]["lesionGain"] for n in circuit.populations
+             for end in ("synapse", "output")}  # fmt: skip
+    assert gains == {"striatum_d1": 1.0, "striatum_d2": 1.0, "stn": 0.5, "gpe": 1.0, "gpi": 1.0}
+    written = file_weights(doc)
+    projections = {p.id for p in doc.networks[0].continuous_projections}
+    assert "gpe__stn" not in projections and "stn__gpi" in projections  # cut: no connection
     expected = expected_weights(circuit, dopamine=0.05, gains={"gpe->stn": 0.0})
     assert written.keys() == expected.keys()
     for key, weight in expected.items():
         assert written[key] == pytest.approx(weight, abs=1e-7), key
     assert written[("salience__striatum_d1", 0, 0)] == pytest.approx(1.05)
 
-    partial = to_neuroml(circuit, tmp_path / "half.nml", lesion="gpe->stn=0.25")
+    partial = to_neuroml(circuit, tmp_path / "half.nml", lesion="gpe->stn=0.25+salience=0.5")
     written = file_weights(read_back(partial)[0])
     assert {written[("gpe__stn", i, i)] for i in range(6)} == {-0.25}
+    assert written[("salience__stn", 3, 3)] == pytest.approx(0.5)  # the input's lesion gain
+    assert written[("salience__striatum_d1", 3, 3)] == pytest.approx(0.6)  # 1.2 x 0.5
 
 
 @pytest.mark.parametrize(
@@ -196,7 +242,9 @@ def test_pylems_runs_the_exported_gpr_circuit_to_neurorats_gpi(tmp_path):
     rest = out["gpi"][1000, 0]
     assert out["gpi"][2000, 0] < rest and out["gpi"][3000, 1] < out["gpi"][3000, 0]
     euler = standard_experiment(circuit=basal_ganglia(6, method="euler"))
-    np.testing.assert_allclose(out["salience"][:-1], euler.salience.values, atol=1e-7)  # step k
+    doc, _ = read_back(tmp_path / "circuit.nml")
+    np.testing.assert_array_equal(pulse_samples(doc, "salience", 6, 5000, 0.001),
+                                  euler.salience.values)  # fmt: skip
     for name in ("striatum_d1", "striatum_d2", "stn", "gpe", "gpi"):
         np.testing.assert_allclose(out[name][1:], euler[name].values, atol=1e-5, err_msg=name)
 
@@ -230,8 +278,11 @@ def test_every_output_function_pattern_and_input_lesion_through_pylems(tmp_path)
     ds = simulate(c, {"drive": drive, "bias": bias}, 0.001, lesion="bias=0.5")
     for name in ("sig", "rect", "lin", "ramp"):
         np.testing.assert_allclose(out[name][1:], ds[name].values, atol=1e-5, err_msg=name)
-    np.testing.assert_allclose(out["drive"][:-1], drive, atol=1e-7)  # input over step k
-    np.testing.assert_allclose(out["bias"][:-1], 0.15, atol=1e-7)  # lesioned to half
+    doc, _ = read_back(tmp_path / "circuit.nml")
+    np.testing.assert_array_equal(pulse_samples(doc, "drive", 3, 300, 0.001), drive)
+    np.testing.assert_array_equal(pulse_samples(doc, "bias", 3, 300, 0.001), bias)
+    weights = file_weights(doc)
+    assert [weights[("bias__rect", i, i)] for i in range(3)] == [0.25, 0.5, 0.75]  # x 0.5
     assert np.ptp(out["ramp"]) > 0.1
 
 
