@@ -11,9 +11,12 @@ weight matrix (``docs/spiking.md``, "NIR export"):
 - ``<input>`` (``salience``): a ``nir.Input`` of the input's size (the first input; NIR graphs
   that nirtorch builds take one input);
 - ``<population>``: a ``nir.CubaLIF`` of ``units x neurons`` neurons in unit-major order
-  (neuron ``i`` of channel ``c`` is entry ``c * neurons + i``): its synaptic current is
-  neurorat's spike filter (``tau_syn = tau_rate``), its membrane neurorat's (``tau_mem =
-  tau_m``, ``v_threshold``, ``v_reset``, ``v_leak = 0``), with ``r = tau_mem / dt`` and ``w_in =
+  (neuron ``i`` of channel ``c`` is entry ``c * neurons + i``): its membrane is neurorat's
+  (``tau_mem = tau_m``, ``v_threshold``, ``v_reset``, ``v_leak = 0``), its synapse filters
+  everything that reaches the neurons with ``tau_syn`` (:func:`synaptic_time_constants`:
+  neurorat's spike filter ``tau_rate`` for a population that receives only spikes, one step for
+  one that receives only the circuit input, which neurorat adds to the current at once, and a
+  quarter of ``tau_rate`` for one that receives both), with ``r = tau_mem / dt`` and ``w_in =
   tau_syn / dt``, the scaling snnTorch's importer requires (it refuses other values);
 - ``<source>_to_<target>`` per projection (``stn_to_gpi``): a ``nir.Linear`` (the first one into
   each population a ``nir.Affine`` whose bias carries the neurons' bias currents) of weight
@@ -28,9 +31,9 @@ weight matrix (``docs/spiking.md``, "NIR export"):
 area ``dt``, not NIR's Dirac delta of area 1: that is what snnTorch's and Norse's modules emit
 and receive (0 or 1 per step). The weights are scaled for it: with the synapse and membrane
 above, a constant input ``x`` drives the membrane with ``r w_in x``, so the weights from the
-input and the biases carry ``scale = dt^2 / (tau_m tau_rate)``, and the spike edges carry
-``scale = dt / (tau_m tau_rate)`` (a spike's area dt times the filter's 1 / tau_rate), so that a
-neuron receives neurorat's current ``gain (W x D r) + bias``. A simulator taking spikes as Dirac
+input and the biases carry ``scale = dt^2 / (tau_m tau_syn)``, and the spike edges carry
+``scale = dt / (tau_m tau_syn)`` (a spike's area dt times the filter's 1 / tau_syn), so that a
+neuron receives neurorat's current ``gain (W x D r) + bias`` in the steady state. A simulator taking spikes as Dirac
 deltas must multiply the spike edges' weights by ``dt``. Metadata ``spike_amplitude`` says so.
 
 What NIR cannot hold is refused with :class:`NIRError` before anything is written (rate
@@ -38,8 +41,10 @@ populations, plastic projections, lesions with a time window, more than one inpu
 out and listed in the metadata ``not_expressed`` (JSON text, as ``neurorat``): the refractory
 period, the initial potentials, current noise, the circuit parameters as parameters (dopamine
 is baked into the weights), the channel structure (kept only as the ``neurorat`` metadata),
-and the input's direct action on the membrane (neurorat adds a circuit input to the neurons'
-current at once; in the CubaLIF it passes the synaptic filter, 40 ms).
+and the separate paths of a population that receives both a circuit input and spikes
+(neurorat adds the input to the current at once and filters the spikes with ``tau_rate``; its
+CubaLIF filters both with the one ``tau_syn``), and the bias's action from the first step (in
+a CubaLIF the bias too passes the synapse, which starts at 0).
 
 Why one output: nirtorch 2.6 (which both importers use to build their modules) adds an
 ``Output`` node only when it is the last one left in its work queue, so with two ``Output``
@@ -67,8 +72,11 @@ NOT_EXPRESSED = (
     "circuit parameters such as dopamine (baked into the weights at their values in use)",
     "lesion time windows (only whole-run lesions are exported, as gains on the weights)",
     "the channel structure (pools are flat neuron vectors; see metadata 'neurorat')",
-    "the direct action of a circuit input on the membrane (in a CubaLIF every input passes "
-    "the synaptic filter, tau_syn = tau_rate)",
+    "separate filters for the circuit input and the spikes of one population (neurorat adds "
+    "the input to the neurons' current at once and filters the spikes with tau_rate; a "
+    "CubaLIF filters both with its one tau_syn: a quarter of tau_rate where a population "
+    "receives both)",
+    "the bias current from the first step (it passes the CubaLIF's synapse, which starts at 0)",
 )
 """What a neurorat spiking circuit holds that the NIR graph does not."""
 
@@ -108,7 +116,7 @@ def node_name(name: str) -> str:
     return re.sub(r"\W", "_", name)
 
 
-def nir_graph(circuit, *, lesion=None, dt: float | None = None):
+def nir_graph(circuit, *, lesion=None, dt: float | None = None, tau_syn=None):
     """The ``nir.NIRGraph`` of a spiking circuit (see the module docstring)."""
     import nir
 
@@ -132,17 +140,18 @@ def nir_graph(circuit, *, lesion=None, dt: float | None = None):
     (input_name,) = d.inputs
     nodes[ids[input_name]] = nir.Input(input_type={"input": np.array([d.inputs[input_name].size])})
     offsets, total = {}, 0
+    taus = synaptic_time_constants(d, dt) | dict(tau_syn or {})
     for name, spec in d.populations.items():
         pool = spec.population
         size = pool.n * pool.neurons
         nodes[ids[name]] = nir.CubaLIF(
-            tau_syn=np.full(size, pool.tau_rate, np.float32),
+            tau_syn=np.full(size, taus[name], np.float32),
             tau_mem=np.full(size, pool.tau_m, np.float32),
             r=np.full(size, pool.tau_m / dt, np.float32),
             v_leak=np.zeros(size, np.float32),
             v_threshold=np.full(size, pool.threshold, np.float32),
             v_reset=np.full(size, pool.reset, np.float32),
-            w_in=np.full(size, pool.tau_rate / dt, np.float32),
+            w_in=np.full(size, taus[name] / dt, np.float32),
         )
         offsets[name] = (total, size)
         total += size
@@ -150,13 +159,13 @@ def nir_graph(circuit, *, lesion=None, dt: float | None = None):
     for p in d.projection_specs:
         target = d.populations[p.target].population
         from_input = p.source in d.inputs
-        scale = dt / (target.tau_m * target.tau_rate) * (dt if from_input else 1.0)
+        scale = dt / (target.tau_m * taus[p.target]) * (dt if from_input else 1.0)
         weight = (_neuron_weights(d, p, gains, values) * np.float32(scale)).astype(np.float32)
         if p.target in biased:
             nodes[ids[p.name]] = nir.Linear(weight=weight)
         else:
             bias = np.asarray(target.bias, np.float32).ravel()
-            bias_scale = dt * dt / (target.tau_m * target.tau_rate)
+            bias_scale = dt * dt / (target.tau_m * taus[p.target])
             nodes[ids[p.name]] = nir.Affine(
                 weight=weight, bias=(bias * np.float32(bias_scale)).astype(np.float32)
             )
@@ -210,6 +219,34 @@ def nir_graph(circuit, *, lesion=None, dt: float | None = None):
         "not_expressed": json.dumps(list(NOT_EXPRESSED)),
     }
     return nir.NIRGraph(nodes=nodes, edges=edges, metadata=metadata)
+
+
+MIXED_SYNAPSE = 0.25
+"""``tau_syn`` of a population that receives both a circuit input and spikes, as a fraction of
+its ``tau_rate`` (10 ms for the GPR pools' 40 ms; see :func:`synaptic_time_constants`)."""
+
+
+def synaptic_time_constants(circuit, dt: float) -> dict[str, float]:
+    """Each population's ``tau_syn`` in the graph. A ``nir.CubaLIF`` filters everything that
+    reaches its neurons through one synapse, where neurorat filters spikes (``tau_rate``) and
+    adds a circuit input and the bias to the neurons' current at once. So a population that
+    receives only spikes keeps ``tau_rate``, one that receives only circuit inputs gets one step
+    ``dt`` (a synapse of one step passes its input on unfiltered), and one that receives both (the
+    GPR STN: salience and GPe) gets :data:`MIXED_SYNAPSE` ``x tau_rate``, which trades the delay
+    of the input against the smoothing of the spikes (measured: docs/spiking.md)."""
+    d = circuit
+    spikes = {p.target for p in d.projection_specs if p.source in d.populations}
+    inputs = {p.target for p in d.projection_specs if p.source in d.inputs}
+    out = {}
+    for name, spec in d.populations.items():
+        tau = float(spec.population.tau_rate)
+        if name not in spikes:
+            out[name] = float(dt)
+        elif name in inputs:
+            out[name] = MIXED_SYNAPSE * tau
+        else:
+            out[name] = tau
+    return out
 
 
 def neuron_weights(circuit, projection: str, *, lesion=None) -> np.ndarray:

@@ -52,14 +52,20 @@ def test_read_back_equals_the_circuit(circuit, tmp_path):
     assert float(graph.metadata["dt"]) == dt
     assert isinstance(graph.nodes["salience"], nir.Input)
     f32 = np.float32  # the simulation's precision
+    # each CubaLIF's synapse: neurorat's spike filter where only spikes arrive (GPe, GPi), one
+    # step where only the salience arrives (the striatum: neurorat adds it to the current at
+    # once), a quarter of the spike filter where both arrive (the STN)
+    tau_syn = {"striatum_d1": dt, "striatum_d2": dt, "stn": 0.25 * 0.04, "gpe": 0.04,
+               "gpi": 0.04}  # fmt: skip
     for name, spec in circuit.populations.items():
         pool = spec.population
+        assert pool.tau_rate == pytest.approx(0.04)
         cell = graph.nodes[name]
         assert isinstance(cell, nir.CubaLIF) and cell.tau_mem.shape == (3 * N,)
         np.testing.assert_array_equal(cell.tau_mem, f32(pool.tau_m))
-        np.testing.assert_array_equal(cell.tau_syn, f32(pool.tau_rate))
+        np.testing.assert_allclose(cell.tau_syn, f32(tau_syn[name]), rtol=1e-6)
         np.testing.assert_array_equal(cell.r, f32(pool.tau_m / dt))
-        np.testing.assert_array_equal(cell.w_in, f32(pool.tau_rate / dt))
+        np.testing.assert_allclose(cell.w_in, f32(tau_syn[name] / dt), rtol=1e-6)
         np.testing.assert_array_equal(cell.v_leak, 0.0)
         np.testing.assert_array_equal(cell.v_threshold, f32(pool.threshold))
         np.testing.assert_array_equal(cell.v_reset, f32(pool.reset))
@@ -75,14 +81,14 @@ def test_read_back_equals_the_circuit(circuit, tmp_path):
         node = graph.nodes[name.replace("->", "_to_")]
         target = circuit.population(p.target)
         factor = 1.0 + dict(p.modulation).get("dopamine", 0.0) * 0.2
-        scale = dt / (target.tau_m * target.tau_rate) * (dt if p.source == "salience" else 1.0)
+        scale = dt / (target.tau_m * tau_syn[p.target]) * (dt if p.source == "salience" else 1.0)
         np.testing.assert_allclose(node.weight, scale * expected_weight(circuit, name, factor),
                                    rtol=1e-5, atol=1e-9)  # fmt: skip
         source, pid = p.source, name.replace("->", "_to_")
         assert (source, pid) in graph.edges and (pid, p.target) in graph.edges
         if p.target not in first:
             first[p.target] = name
-            bias_scale = dt * dt / (target.tau_m * target.tau_rate)
+            bias_scale = dt * dt / (target.tau_m * tau_syn[p.target])
             np.testing.assert_allclose(
                 node.bias, bias_scale * np.asarray(target.bias).ravel(), rtol=1e-6
             )

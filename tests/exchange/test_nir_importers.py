@@ -23,9 +23,8 @@ from neurorat.models.spiking_basal_ganglia import error_bound, spiking_circuit
 torch = pytest.importorskip("torch", reason="torch (CPU) is not installed")
 nir = pytest.importorskip("nir")
 
-NEURONS = 20  # per channel
-PHASE = 0.3  # s: the five phases shortened (a step of the imported modules costs ~6 ms)
-SETTLE = 0.1  # s after each phase switch left out of the correlation (see below)
+NEURONS = 50  # per channel
+PHASE = 0.3  # s: the five phases shortened (a step of the imported modules costs ~3-4 ms)
 SEED = 0
 REFRACTORY = 1e-6  # s, below the step: no refractory period, which NIR's neurons lack
 
@@ -73,27 +72,18 @@ def decoded(trains, meta):
 def assert_selects_as_neurorat(trains, meta, reference):
     """The same channel in every phase, judged as ``neurorat selection --neurons lif`` judges
     (the mean GPi over the last 0.2 s of each phase, ``phase_means``), and the GPi correlated
-    with neurorat's at 0.95 or better outside the first ``SETTLE`` s of each phase.
-
-    Why not over the whole run: in a ``nir.CubaLIF`` every input passes the synaptic filter,
-    so the salience reaches the neurons 40 ms (tau_syn) later than in neurorat, where it adds
-    to their current at once; measured over the whole run the correlation is 0.940 (0.3 s
-    phases) to 0.948 (0.5 s phases), and 0.954-0.958 with the imported run shifted back 30-60
-    ms (docs/spiking.md). Returns ``(r settled, r whole run)``."""
+    with neurorat's at 0.95 or better over the whole run (every step of the five phases).
+    Returns the correlation."""
     gpi = decoded(trains, meta)
     imported = reference.copy()
     imported["gpi"] = (reference.gpi.dims, gpi)
     ours, theirs = phase_means(reference), phase_means(imported)
     assert ours.selected.values.tolist() == [-1, 1, 2, -1, 2]  # the GPR schedule's winners
     np.testing.assert_array_equal(theirs.selected.values, ours.selected.values)
-    per_phase = int(round(PHASE / meta["dt"]))
-    settled = np.arange(len(gpi)) % per_phase >= int(round(SETTLE / meta["dt"]))
-    ref = reference.gpi.values
-    r = np.corrcoef(gpi[settled].ravel(), ref[settled].ravel())[0, 1]
-    whole = np.corrcoef(gpi.ravel(), ref.ravel())[0, 1]
-    assert r >= 0.95, (r, whole)
+    r = np.corrcoef(gpi.ravel(), reference.gpi.values.ravel())[0, 1]
+    assert r >= 0.95, r
     assert trains.sum() > 0
-    return r, whole
+    return r
 
 
 def test_graph_states_its_spike_convention_and_has_one_output(exported):
@@ -114,8 +104,8 @@ def test_snntorch_imports_and_selects_as_neurorat(exported):
     net = import_nir.import_from_nir(graph)
     start, size = meta["populations"]["gpi"]["output_slice"]
     trains = run(net, graph, meta, lambda output, state: output[0, start : start + size])
-    r, whole = assert_selects_as_neurorat(trains, meta, reference)
-    print(f"GPi correlation with neurorat: {r:.4f} settled, {whole:.4f} whole run")
+    r = assert_selects_as_neurorat(trains, meta, reference)
+    print(f"GPi correlation with neurorat over the whole run: {r:.4f}")
 
 
 @pytest.mark.slow
@@ -129,8 +119,8 @@ def test_norse_imports_and_selects_as_neurorat(exported):
     net = norse_torch.from_nir(graph, dt=meta["dt"])
     node = meta["populations"]["gpi"]["node"]
     trains = run(net, graph, meta, lambda output, state: state.cache[node][0])
-    r, whole = assert_selects_as_neurorat(trains, meta, reference)
-    print(f"GPi correlation with neurorat: {r:.4f} settled, {whole:.4f} whole run")
+    r = assert_selects_as_neurorat(trains, meta, reference)
+    print(f"GPi correlation with neurorat over the whole run: {r:.4f}")
 
 
 def _two_outputs():
