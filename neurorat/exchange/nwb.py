@@ -257,6 +257,8 @@ def nwb_file(run: dict, source_attrs: dict):
     timed = [str(v) for v, da in rec.data_vars.items() if "time" in da.dims]
     pose = [v for v in ("x", "y", "yaw") if v in timed]
     for name in timed:
+        if name.endswith("_spike_steps"):  # the spikes' circuit steps: their times in Units
+            continue
         da = rec[name]
         base = name[: -len("_spikes")] if name.endswith("_spikes") else name
         if base in pops:
@@ -423,8 +425,11 @@ def _add_pose(nwb, rec, timing):
 
 def _add_units(nwb, rec, timing, pops):
     """One unit per neuron of every recorded spike train (``<population>_spikes`` over
-    ``time`` and its unit and neuron dims), its spike times at the end of each step with a
-    spike (a count ``n > 1`` in one step gives ``n`` spikes at that time)."""
+    ``time`` and its unit and neuron dims). Its spike times: where the recording holds each
+    spike's circuit step (``<population>_spike_steps``, a spiking rat with ``brain.spike_record
+    = "times"``), the end of that circuit step (0.1 ms); otherwise the end of each recorded step
+    with a spike (a count ``n > 1`` in one step gives ``n`` spikes at that time). The column
+    ``time_resolution`` gives each unit's, the table's ``resolution`` the coarsest."""
     trains = [
         str(v)
         for v, da in rec.data_vars.items()
@@ -434,16 +439,23 @@ def _add_units(nwb, rec, timing, pops):
         return
     from pynwb.misc import Units
 
-    time = timing["time"]
+    from neurorat.models.rat.spike_times import spike_times
+    from neurorat.models.spiking_basal_ganglia import SPIKING_DT
+
+    time, dt = timing["time"], float(timing["dt"])
+    timed = {name for name in trains if f"{name[: -len('_spikes')]}_spike_steps" in rec}
+    coarsest = dt if set(trains) - timed else SPIKING_DT
     nwb.units = Units(
         name="units",
         description="the recorded spikes, one unit per neuron; a spike's time is the end of the "
-        f"step it fell in (resolution {timing['dt']:g} s)",
-        resolution=float(timing["dt"]),
+        f"step it fell in: the circuit step ({SPIKING_DT:g} s) where the recording holds it, the "
+        f"recorded step ({dt:g} s) otherwise (column time_resolution)",
+        resolution=float(coarsest),
     )
     nwb.add_unit_column(name="population", description="the circuit population of the neuron")
     nwb.add_unit_column(name="unit_label", description="the population's unit (channel, cell)")
     nwb.add_unit_column(name="neuron", description="the neuron's index in its unit's pool")
+    nwb.add_unit_column(name="time_resolution", description="the precision of its spike times (s)")
     for name in trains:
         da = rec[name].transpose("time", ...)
         counts = np.ceil(np.clip(np.nan_to_num(np.asarray(da.values, float)), 0, None))
@@ -453,17 +465,25 @@ def _add_units(nwb, rec, timing, pops):
             np.asarray(da[d].values) if d in da.coords else np.arange(da.sizes[d]) for d in others
         ]
         grid = np.stack(np.meshgrid(*labels, indexing="ij"), -1).reshape(-1, len(others))
+        exact = None
+        if name in timed:
+            steps = rec[f"{name[: -len('_spikes')]}_spike_steps"].transpose("time", *others, ...)
+            exact = spike_times(steps.values, time, dt, SPIKING_DT)
         for column in range(counts.shape[1]):
-            steps = np.repeat(np.arange(counts.shape[0]), counts[:, column])
+            if exact is not None:
+                times = exact[column]
+            else:
+                times = time[np.repeat(np.arange(counts.shape[0]), counts[:, column])]
             label = grid[column]
             unit = str(label[0]) if len(label) else "0"
             neuron = int(label[-1]) if len(label) > 1 else 0
             nwb.add_unit(
-                spike_times=time[steps],
-                obs_intervals=[[float(time[0] - timing["dt"]), float(time[-1])]],
+                spike_times=times,
+                obs_intervals=[[float(time[0] - dt), float(time[-1])]],
                 population=name[: -len("_spikes")],
                 unit_label=unit,
                 neuron=neuron,
+                time_resolution=SPIKING_DT if exact is not None else dt,
             )
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from neurorat.environments.constants import ARM_NAMES, STAGES
 from neurorat.models.rat.modes import MODE_LABELS, MotorMode
+from neurorat.models.rat.spike_times import SLOT_DIM, SLOT_DIM_DECLARATION
 from neurorat.recordings.schema import STRING, Attr, Dim, Schema, Variable
 
 _STAGE_LIST = ", ".join(STAGES)
@@ -146,8 +147,10 @@ def plus_maze_schema(circuit, steps: int | None = None, landmarks=None, brain=()
     record (:meth:`~neurorat.models.rat.brain.RatBrain.records`), the populations of its
     ``circuit`` (and its unit dims' sizes and labels), ``steps`` control steps and the names of
     the maze's ``landmarks``."""
+    timed = any(SLOT_DIM in v.dims for v in brain)  # brain.spike_record = "times"
     schema = RECORDING.with_circuit(circuit).extended(
-        variables=(*brain, *spike_count_variables(circuit))
+        dims=(SLOT_DIM_DECLARATION,) if timed else (),
+        variables=(*brain, *spike_count_variables(circuit)),
     )
     dims = []
     if steps is not None:

@@ -42,6 +42,7 @@ from neurorat._core.names import unknown_name_message
 from neurorat.circuits import CircuitParams, CircuitState, compile_circuit, lesion_gains
 from neurorat.circuits.compiler import WEIGHTS_PREFIX
 from neurorat.errors import ParameterError
+from neurorat.models.rat import spike_times
 from neurorat.models.rat.amygdala import PLACE_VALUE
 from neurorat.models.rat.anatomy import RAT_AREAS, area_parameters, brain_circuit, check_areas
 from neurorat.models.rat.area import Lesioned, Signals, gated, gated_params, step_of
@@ -187,6 +188,9 @@ class RatBrain:
             f"{name}_spikes" for name, spec in self.circuit.populations.items() if spec.spiking
         )
         self._learning_only = frozenset(n for s in self._steps for n in s.learning_inputs)
+        timed = self._spikes and config.spike_record == "times"
+        self._timed = spike_times.timed_trains(self.circuit, self._steps) if timed else {}
+        self._slots = spike_times.slot_count(self._timed, self.substeps, self.dt) if timed else 0
 
     def calibrated(self, resting: RestingLevels) -> RatBrain:
         """The same brain with its resting levels (a shallow copy: the compiled circuit and the
@@ -200,7 +204,10 @@ class RatBrain:
     def records(self) -> tuple:
         """Every variable the brain's areas record, in order (the circuit declares its
         populations)."""
-        return tuple(v for step in self._steps for v in step.records())
+        own = tuple(v for step in self._steps for v in step.records())
+        if self._slots:  # spike_record = "times": each spike's circuit step
+            own += spike_times.spike_time_records(self._timed, self.substeps, self.dt)
+        return own
 
     # ----------------------------------------------------------------- parameters and state
     def condition(self, lesion=None, *, steps: int | None = None, what: str = "the run"):
@@ -406,15 +413,22 @@ class RatBrain:
                 counts |= produced
             return areas, counts
 
-        def substep(carry, _):
-            circuit_state, areas, sums = carry
+        def timing(slots, sums, out, k):  # spike_record = "times": the step of each spike
+            return {f"{p}_spike_steps": spike_times.record_spikes(
+                slots[f"{p}_spike_steps"], out[f"{p}_spikes"] > 0, sums[f"{p}_spikes"], k)
+                for p in self._timed}  # fmt: skip
+
+        def substep(carry, index):
+            circuit_state, areas, sums, slots = carry
             new, out = step(params.circuit, circuit_state, inputs)
             new = dataclasses.replace(new, weights=weights)
             areas, counts = observe(dict(areas), out)
+            if self._slots:
+                slots = timing(slots, sums, {**out, **counts}, index)
             sums = {**{k: sums[k] + (out[k] > 0) for k in self._spikes},
                     **{k: sums[k] + out[k] for k in pools},
                     **{k: sums[k] + counts[k] for k in counts}}  # fmt: skip
-            return (new, areas, sums), None
+            return (new, areas, sums, slots), None
 
         shapes = jax.eval_shape(lambda: observe(dict(areas), step(params.circuit, state.circuit,
                                                                   inputs)[1])[1])  # fmt: skip
@@ -422,11 +436,16 @@ class RatBrain:
                 for k in self._spikes}  # fmt: skip
         zero |= {k: jnp.zeros((self.circuit.populations[k].n,), jnp.float32) for k in pools}
         zero |= {k: jnp.zeros(v.shape, jnp.float32) for k, v in shapes.items()}
-        (circuit_state, areas, sums), _ = jax.lax.scan(
-            substep, (state.circuit, areas, zero), None, length=self.substeps - 1
+        slots = {f"{p}_spike_steps": spike_times.empty_slots(zero[f"{p}_spikes"].shape,
+                                                             self._slots)
+                 for p in self._timed}  # fmt: skip
+        (circuit_state, areas, sums, slots), _ = jax.lax.scan(
+            substep, (state.circuit, areas, zero, slots), jnp.arange(self.substeps - 1)
         )
         circuit_state, out = step(params.circuit, circuit_state, inputs)
         areas, counts = observe(dict(areas), out)
+        if self._slots:
+            out = {**out, **timing(slots, sums, {**out, **counts}, self.substeps - 1)}
         spikes = {k: sums[k] + (out[k] > 0) for k in self._spikes}
         spikes |= {k: sums[k] + counts[k] for k in counts}
         spike_counts = {f"{k}_spike_count": jnp.sum(spikes[f"{k}_spikes"]) for k in pools}

@@ -8,6 +8,9 @@ from neurorat.models.gpr import VARIANTS
 from neurorat.models.spiking_basal_ganglia import MAX_NEURONS_PER_CHANNEL, NEURONS, SPIKING_DT
 from neurorat.parameters import field, parameter_set
 
+SPIKE_RECORDS = ("counts", "times")
+"""What a spiking rat may record of its spikes (``BrainConfig.spike_record``)."""
+
 _OVERRIDE = (
     "our choice: the override saturates at a dorsal salience of 0.2, about where the 4-channel "
     "dorsal basal ganglia begin to select (c ~ 0.22)"
@@ -83,6 +86,14 @@ class BrainConfig:
         100, low=1, high=MAX_NEURONS_PER_CHANNEL, static=True, units="neurons",
         doc="LIF neurons per nucleus and channel (neurons='lif' only)",
         source="Nengo's BasalGanglia default n_neurons_per_ensemble",
+    )  # fmt: skip
+    spike_record: str = field(
+        "counts", choices=SPIKE_RECORDS, static=True,
+        doc="what a spiking rat records of its pools' spikes: 'counts' (each neuron's spikes "
+        "per control step, <pool>_spikes) or 'times' (also the circuit step of each spike "
+        "within the control step, <pool>_spike_steps, so that NWB's Units hold its time to "
+        "the 0.1 ms step; neurons='lif' only; docs/spiking.md)",
+        source="issue 22 (spike times in NWB's Units table)",
     )  # fmt: skip
 
 
