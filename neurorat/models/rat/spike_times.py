@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import jax.numpy as jnp
 import numpy as np
 
 from neurorat.recordings.schema import Dim, Variable
@@ -59,12 +58,16 @@ def timed_trains(circuit, steps=()) -> dict[str, tuple[tuple[str, ...], float]]:
 
 def empty_slots(spikes_shape, slots: int):
     """Every slot of a pool's neurons unused."""
+    import jax.numpy as jnp  # here: the declarations below import without JAX
+
     return jnp.full((*spikes_shape, slots), NO_SPIKE, jnp.int16)
 
 
 def record_spikes(slots, spiked, count, step):
     """``slots`` with circuit ``step`` written into slot ``count`` of each neuron that
     ``spiked`` (``count``: its spikes so far in this control step)."""
+    import jax.numpy as jnp
+
     index = jnp.arange(slots.shape[-1])
     hit = spiked[..., None] & (index == count[..., None].astype(jnp.int32))
     return jnp.where(hit, jnp.asarray(step, jnp.int16), slots)
