@@ -100,11 +100,14 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
 
 def _parameters(settings) -> dict:
     """The ``--set`` options as checked parameter settings (a usage error names the bad one)."""
-    from neurorat.models.rat.brain import brain_parameters
+    from neurorat.models.rat.brain import BrainConfig, brain_parameters, configured
+    from neurorat.models.rat.config import check_config
     from neurorat.parameters import ParameterError
 
     try:
-        return brain_parameters().parse_all(settings)
+        parameters = brain_parameters().parse_all(settings)
+        check_config(configured(BrainConfig(), parameters))
+        return parameters
     except ParameterError as error:
         raise click.BadParameter(str(error), param_hint="'--set'") from None
 

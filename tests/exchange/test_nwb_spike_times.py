@@ -44,6 +44,22 @@ def test_a_spiking_rat_records_no_spike_steps_unless_asked():
     assert f"{POOL}_spike_steps" in timed.schema.names("full")
 
 
+def test_spike_times_of_a_brain_without_spikes_are_refused():
+    from neurorat.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="brain.neurons = 'rate'.*set brain.neurons=lif"):
+        PlusMazeExperiment("kinematic", PROTOCOL, parameters={"brain.spike_record": "times"})
+
+
+def test_the_command_line_refuses_spike_times_without_spikes(tmp_path):
+    args = ["run", "plus-maze", "--steps-per-stage", "5", "--set", "brain.spike_record=times",
+            "--out", str(tmp_path / "run")]  # fmt: skip
+    result = CliRunner().invoke(neurorat.cli.main, args)
+    assert result.exit_code == 2, result.output
+    assert "brain.spike_record" in result.output and "brain.neurons=lif" in result.output
+    assert "Traceback" not in result.output and not (tmp_path / "run").exists()
+
+
 def test_the_slots_hold_as_many_spikes_as_the_refractory_period_allows():
     # 500 steps of 0.1 ms, two spikes at least 20 steps apart (19 allowed for rounding)
     assert spike_slots(REFRACTORY, 500, SPIKING_DT) == 27
@@ -51,6 +67,7 @@ def test_the_slots_hold_as_many_spikes_as_the_refractory_period_allows():
     assert spike_slots(1.0, 500, SPIKING_DT) == 1
 
 
+@pytest.mark.slow  # a spiking rat's run (~50 s with its compile)
 def test_every_counted_spike_has_its_circuit_step(timed_nc):
     ds = nr.load(timed_nc)
     pools = [
@@ -77,6 +94,7 @@ def _units(path):
         return f.units.resolution, f.units.to_dataframe()
 
 
+@pytest.mark.slow  # a spiking rat's run (~50 s with its compile)
 def test_units_hold_each_spike_at_its_circuit_step(timed_nc, tmp_path):
     out = tmp_path / "rat.nwb"
     result = CliRunner().invoke(neurorat.cli.main, ["export", str(timed_nc), "--out", str(out)])
@@ -120,6 +138,7 @@ def test_units_hold_each_spike_at_its_circuit_step(timed_nc, tmp_path):
     assert np.mean(intervals < control_dt) > 0.5
 
 
+@pytest.mark.slow  # a spiking rat's run (~50 s with its compile)
 def test_neo_and_elephant_read_the_spike_times_as_neurorat_counts_them(timed_nc, tmp_path):
     nwbio = pytest.importorskip("neo.io", reason="neo is not installed").NWBIO
     statistics = pytest.importorskip("elephant.statistics", reason="Elephant is not installed")

@@ -51,7 +51,7 @@ from neurorat.models.rat.conditions import (
     brain_parameters,
     configured,
 )
-from neurorat.models.rat.config import BrainConfig, circuit_substeps
+from neurorat.models.rat.config import BrainConfig, check_config, circuit_substeps
 from neurorat.models.rat.hippocampus import PLACE_STIMULUS
 from neurorat.parameters import values as declared_values
 
@@ -188,7 +188,7 @@ class RatBrain:
             f"{name}_spikes" for name, spec in self.circuit.populations.items() if spec.spiking
         )
         self._learning_only = frozenset(n for s in self._steps for n in s.learning_inputs)
-        timed = self._spikes and config.spike_record == "times"
+        timed = check_config(config).spike_record == "times"
         self._timed = spike_times.timed_trains(self.circuit, self._steps) if timed else {}
         self._slots = spike_times.slot_count(self._timed, self.substeps, self.dt) if timed else 0
 

@@ -110,3 +110,16 @@ def circuit_substeps(config: BrainConfig) -> int:
             f"of {SPIKING_DT:g} s (brain.neurons='lif'): give a multiple of {SPIKING_DT:g} s"
         )
     return substeps
+
+
+def check_config(config: BrainConfig) -> BrainConfig:
+    """``config`` if its fields agree with one another; raises :class:`ParameterError` naming
+    the disagreement otherwise (a control step off the spiking grid, :func:`circuit_substeps`;
+    spike times asked of a brain without spiking neurons)."""
+    circuit_substeps(config)
+    if config.spike_record == "times" and config.neurons != "lif":
+        raise ParameterError(
+            "brain.spike_record = 'times' records the spike times of spiking neurons; this "
+            f"brain has none (brain.neurons = {config.neurons!r}): set brain.neurons=lif"
+        )
+    return config
