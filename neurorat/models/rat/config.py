@@ -13,6 +13,9 @@ OVERRIDE_COPIES = ("sum", "max")
 """What the dorsal override copies (``brain.override_copy``): the sum of the dorsal saliences,
 or the largest of them (a max-pooled projection)."""
 
+SPIKE_RECORDS = ("counts", "times")
+"""What a spiking rat may record of its spikes (``BrainConfig.spike_record``)."""
+
 _OVERRIDE = (
     "our choice: the override saturates at a dorsal salience of 0.2, about where the 4-channel "
     "dorsal basal ganglia begin to select (c ~ 0.22)"
@@ -113,6 +116,14 @@ class BrainConfig:
         doc="LIF neurons per nucleus and channel (neurons='lif' only)",
         source="Nengo's BasalGanglia default n_neurons_per_ensemble",
     )  # fmt: skip
+    spike_record: str = field(
+        "counts", choices=SPIKE_RECORDS, static=True,
+        doc="what a spiking rat records of its pools' spikes: 'counts' (each neuron's spikes "
+        "per control step, <pool>_spikes) or 'times' (also the circuit step of each spike "
+        "within the control step, <pool>_spike_steps, so that NWB's Units hold its time to "
+        "the 0.1 ms step; neurons='lif' only; docs/spiking.md)",
+        source="issue 22 (spike times in NWB's Units table)",
+    )  # fmt: skip
 
 
 def circuit_substeps(config: BrainConfig) -> int:
@@ -128,3 +139,16 @@ def circuit_substeps(config: BrainConfig) -> int:
             f"of {SPIKING_DT:g} s (brain.neurons='lif'): give a multiple of {SPIKING_DT:g} s"
         )
     return substeps
+
+
+def check_config(config: BrainConfig) -> BrainConfig:
+    """``config`` if its fields agree with one another; raises :class:`ParameterError` naming
+    the disagreement otherwise (a control step off the spiking grid, :func:`circuit_substeps`;
+    spike times asked of a brain without spiking neurons)."""
+    circuit_substeps(config)
+    if config.spike_record == "times" and config.neurons != "lif":
+        raise ParameterError(
+            "brain.spike_record = 'times' records the spike times of spiking neurons; this "
+            f"brain has none (brain.neurons = {config.neurons!r}): set brain.neurons=lif"
+        )
+    return config

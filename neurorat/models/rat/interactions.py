@@ -6,6 +6,8 @@ model runs. Some values are only meaningful together:
 * ``brain.control_dt`` on Brax physics is a whole number of the 5 ms physics steps;
 * ``brain.control_dt`` of a spiking rat (``brain.neurons=lif``) is a whole number of the
   0.1 ms spiking steps (:func:`neurorat.models.rat.config.circuit_substeps`).
+* ``brain.spike_record='times'`` asks a spiking rat (``brain.neurons=lif``) for its spike
+  times (:func:`neurorat.models.rat.config.check_config`).
 
 :func:`check_together` refuses a combination that does not fit with a
 :class:`~neurorat.parameters.ParameterError` naming both sides.
@@ -24,7 +26,7 @@ PHYSICS_DT = 0.005
 def check_together(config, physics: str | None = None) -> None:
     """Refuse a :class:`~neurorat.models.rat.config.BrainConfig` whose values do not fit together, or
     with ``physics`` (``"kinematic"`` or ``"brax"``)."""
-    from neurorat.models.rat.config import circuit_substeps
+    from neurorat.models.rat.config import check_config
 
     dt = float(config.control_dt)
     if physics == "brax":
@@ -35,4 +37,4 @@ def check_together(config, physics: str | None = None) -> None:
                 f"Brax's {PHYSICS_DT * 1e3:g} ms physics steps (e.g. "
                 f"{max(1, frames) * PHYSICS_DT:g})"
             )
-    circuit_substeps(config)  # a spiking rat: a whole number of 0.1 ms steps
+    check_config(config)  # a spiking rat: a whole number of 0.1 ms steps; spike times of one
