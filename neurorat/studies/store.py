@@ -27,8 +27,10 @@ from neurorat.errors import StudyError
 from neurorat.recordings.netcdf import load, save, write_json
 from neurorat.studies import identity
 
-FORMAT = "neurorat-study/2"
-LEGACY_FORMATS = ("neurorat-study/1",)
+FORMAT = "neurorat-study/3"
+LEGACY_FORMATS = ("neurorat-study/1", "neurorat-study/2")
+"""Formats read and upgraded: ``/1`` (a condition key that left out the learning flag), ``/2``
+(the current keys, no digest)."""
 """Manifest formats this version resumes (their condition keys are upgraded: see
 :mod:`neurorat.studies.identity`)."""
 MANIFEST = "manifest.json"
@@ -197,22 +199,25 @@ def read_manifest(out: Path) -> dict | None:
             f"{path} is not a neurorat study manifest (format {found!r}, "
             f"expected {FORMAT!r}); use a new output folder"
         )
-    if manifest["format"] == FORMAT:  # written by this version: its digest must match
-        if manifest.pop(DIGEST, None) != manifest_digest(manifest):
-            raise StudyError(
-                f"{path} is damaged or was edited by hand: its digest does not match what it "
-                "holds. Restore it, or use a new output folder"
-            )
     from neurorat.studies.schema import validate_manifest
 
-    validate_manifest(manifest, path, keys=manifest["format"] == FORMAT)
+    validate_manifest(manifest, path, keys=manifest["format"] != LEGACY_FORMATS[0])
+    digest = manifest.pop(DIGEST, None)
+    if manifest["format"] == FORMAT and digest != manifest_digest(manifest):
+        raise StudyError(  # valid as it reads, but not what this version wrote
+            f"{path} is damaged or was edited by hand: its digest does not match what it holds. "
+            "Restore it, or use a new output folder"
+        )
     if manifest["format"] in LEGACY_FORMATS:
         manifest = _upgrade_manifest(manifest, path)
     return manifest
 
 
 def _upgrade_manifest(manifest: dict, path: Path) -> dict:
-    """A legacy manifest with its condition keys rebuilt as :func:`lesion_key` makes them."""
+    """A legacy manifest in the current format: a ``/1`` manifest's condition keys rebuilt as
+    :func:`lesion_key` makes them (a ``/2`` manifest's are current already)."""
+    if manifest["format"] != LEGACY_FORMATS[0]:
+        return {**manifest, "format": FORMAT}
     conditions = manifest.get("conditions")
     if not isinstance(conditions, dict):
         raise StudyError(f"cannot read the conditions of {path}: {conditions!r}")

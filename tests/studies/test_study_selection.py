@@ -55,9 +55,12 @@ def test_seed_text_and_resuming_without_seeds(tmp_path, monkeypatch):
     assert ds.seed.values.tolist() == [1000, 1001, 1002]
     assert json.loads((out / "manifest.json").read_text())["seeds"] == {"start": 1000,
                                                                          "stop": 1003}  # fmt: skip
-    # an older version's manifest lists its seeds; a resume without seeds takes them
+    # an older version's manifest (format 2, without a digest) lists its seeds; a resume
+    # without seeds takes them
     manifest = json.loads((out / "manifest.json").read_text())
-    (out / "manifest.json").write_text(json.dumps({**manifest, "seeds": [1000, 1001, 1002]}))
+    del manifest["digest"]
+    older = {**manifest, "format": "neurorat-study/2", "seeds": [1000, 1001, 1002]}
+    (out / "manifest.json").write_text(json.dumps(older))
     monkeypatch.setattr(batch, "_run_batch", lambda *a, **k: pytest.fail("ran a batch"))
     again = study("selection", ["sham", "stn"], out=out, protocol_options=options)
     xr.testing.assert_identical(again.drop_attrs(), ds.drop_attrs())
