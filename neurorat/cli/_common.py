@@ -146,3 +146,16 @@ class Diverged(click.ClickException):
             f"the run diverged: {error.failure.reason}{kept}. A parameter (--set) or lesion may "
             "make the model unstable: see the ranges in docs/brain.md"
         )
+
+
+def read_recording(recording):
+    """The NetCDF recording at ``recording`` (a command's RECORDING argument); a file that cannot
+    be read as one is a usage error (exit 2) naming it."""
+    from neurorat.recordings.netcdf import load
+
+    try:
+        return load(recording)
+    except Exception as error:  # any unreadable file is a usage error
+        raise click.BadParameter(
+            f"cannot read {recording} as a NetCDF recording: {error}", param_hint="RECORDING"
+        ) from None

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import click
 
-from neurorat.cli._common import Finite, interruptible
+from neurorat.cli._common import Finite, interruptible, read_recording
 from neurorat.cli._output import check_output_file
 
 PROGRESS_FROM = 50
@@ -37,14 +37,7 @@ def animate(recording, out, start, stop, every, progress):
     from neurorat.plots.film import FORMATS, FilmError, check_recording, write_film
 
     check_output_file(out, FORMATS)
-    from neurorat.recordings.netcdf import load
-
-    try:
-        ds = load(recording)
-    except Exception as error:  # any unreadable file is a usage error
-        raise click.BadParameter(
-            f"cannot read {recording} as a NetCDF recording: {error}", param_hint="RECORDING"
-        ) from None
+    ds = read_recording(recording)
     try:
         first, last = check_recording(ds, start, stop)
     except FilmError as error:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import click
 
-from neurorat.cli._common import SEED, interruptible, kept_files
+from neurorat.cli._common import SEED, interruptible, kept_files, read_recording
 from neurorat.cli._output import OutputPath, check_output_file, prepare_output
 
 FORMATS = ("nwb",)
@@ -56,14 +56,7 @@ def export(recording, fmt, out, dandiset, condition, seed):
         raise click.ClickException(str(error)) from None
     if dandiset is not None:
         _require_dandi()
-    from neurorat.recordings.netcdf import load
-
-    try:
-        ds = load(recording)
-    except Exception as error:  # any unreadable file is a usage error
-        raise click.BadParameter(
-            f"cannot read {recording} as a NetCDF recording: {error}", param_hint="RECORDING"
-        ) from None
+    ds = read_recording(recording)
     target = out if out is not None else dandiset / ".neurorat-export"
     try:
         plan = nwb.plan_nwb(ds, target, stem=recording.stem, condition=condition, seed=seed)

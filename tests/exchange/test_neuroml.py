@@ -15,7 +15,7 @@ import neuroml.utils
 import numpy as np
 import pytest
 
-from neurorat.circuits import Circuit, with_population
+from neurorat.circuits import with_population
 from neurorat.circuits.projection import project
 from neurorat.exchange import (
     NeuroMLError,
@@ -31,7 +31,7 @@ from neurorat.exchange.neuroml import (
 from neurorat.experiments.selection.experiment import standard_experiment
 from neurorat.lesion import LesionError
 from neurorat.models.gpr import basal_ganglia
-from neurorat.populations import LIF, LeakyIntegrator, Linear, Ramp, Rectified, Sigmoid
+from neurorat.populations import LIF, LeakyIntegrator
 from neurorat.runtime.simulation import simulate
 
 XSD = os.path.join(os.path.dirname(neuroml.__file__), "nml", "NeuroML_v2.3.1.xsd")
@@ -249,25 +249,11 @@ def test_pylems_runs_the_exported_gpr_circuit_to_neurorats_gpi(tmp_path):
         np.testing.assert_allclose(out[name][1:], euler[name].values, atol=1e-5, err_msg=name)
 
 
-def test_every_output_function_pattern_and_input_lesion_through_pylems(tmp_path):
+def test_every_output_function_pattern_and_input_lesion_through_pylems(tmp_path, mixed_circuit):
     """A small circuit with Sigmoid, Rectified and Linear units, a matrix and an all_but_self
     projection, an input on from the first step and a lesioned input, run by pylems and by
     neurorat (Euler) step for step."""
-    c = Circuit("mixed")
-    c.add_input("drive", 3)
-    c.add_input("bias", 3)
-    c.add_population("sig", LeakyIntegrator(3, tau=0.02, output=Sigmoid(gain=4.0, threshold=0.3),
-                                            method="euler", initial=0.1))  # fmt: skip
-    c.add_population("rect", LeakyIntegrator(3, tau=0.05, output=Rectified(0.1, 2.0),
-                                             method="euler"))  # fmt: skip
-    c.add_population("lin", LeakyIntegrator(3, tau=0.03, output=Linear(0.5), method="euler"))
-    c.add_population("ramp", LeakyIntegrator(3, output=Ramp(-0.1, 2.0), method="euler"))
-    c.connect("drive", "sig")
-    c.connect("bias", "rect", [0.5, 1.0, 1.5])
-    c.connect("sig", "rect", 1.0, [[0, 1, -1], [2, 0, 0], [0, -0.5, 1]])
-    c.connect("rect", "lin", -0.7, "all_but_self")
-    c.connect("lin", "ramp", 1.0, "all_to_all")
-    c.connect("ramp", "sig", -0.4)
+    c = mixed_circuit
     drive = np.zeros((300, 3), np.float32)
     drive[:, 0] = 0.8  # on from step 0
     drive[100:200, 1] = 0.5

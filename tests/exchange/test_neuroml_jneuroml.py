@@ -12,12 +12,11 @@ import sys
 import numpy as np
 import pytest
 
-from neurorat.circuits import Circuit
 from neurorat.exchange import to_neuroml, write_lems_selection_experiment, write_lems_simulation
 from neurorat.exchange.neuroml import run_jneuroml, simulation_path
 from neurorat.experiments.selection.experiment import standard_experiment
 from neurorat.models.gpr import basal_ganglia
-from neurorat.populations import LeakyIntegrator, Linear, Ramp, Rectified, Sigmoid
+from neurorat.populations import LeakyIntegrator, Sigmoid
 from neurorat.runtime.simulation import simulate
 
 pytest.importorskip("pyneuroml", reason="pyNeuroML (pip install pyneuroml) is not installed")
@@ -35,39 +34,16 @@ def pynml(*args, cwd):
     return result.returncode, result.stdout + result.stderr
 
 
-def mixed_circuit():
-    """A circuit of every output function (Sigmoid, Rectified, Linear, Ramp), a unit with a
-    nonzero initial value, a matrix, an all_but_self and an all_to_all projection, and a
-    projection back to the first population (so connections run both ways in the document's
-    order)."""
-    c = Circuit("mixed")
-    c.add_input("drive", 3)
-    c.add_input("bias", 3)
-    c.add_population("sig", LeakyIntegrator(3, tau=0.02, output=Sigmoid(gain=4.0, threshold=0.3),
-                                            method="euler", initial=0.1))  # fmt: skip
-    c.add_population("rect", LeakyIntegrator(3, tau=0.05, output=Rectified(0.1, 2.0),
-                                             method="euler"))  # fmt: skip
-    c.add_population("lin", LeakyIntegrator(3, tau=0.03, output=Linear(0.5), method="euler"))
-    c.add_population("ramp", LeakyIntegrator(3, output=Ramp(-0.1, 2.0), method="euler"))
-    c.connect("drive", "sig")
-    c.connect("bias", "rect", [0.5, 1.0, 1.5])
-    c.connect("sig", "rect", 1.0, [[0, 1, -1], [2, 0, 0], [0, -0.5, 1]])
-    c.connect("rect", "lin", -0.7, "all_but_self")
-    c.connect("lin", "ramp", 1.0, "all_to_all")
-    c.connect("ramp", "sig", -0.4)
-    return c
-
-
 @pytest.mark.parametrize(
-    ("circuit", "lesion"),
-    [(basal_ganglia(6), None), (basal_ganglia(6), "stn=0.5+gpe->stn+dopamine=0.05"),
-     (mixed_circuit(), "bias=0.5")],
+    ("name", "lesion"),
+    [("gpr", None), ("gpr", "stn=0.5+gpe->stn+dopamine=0.05"), ("mixed", "bias=0.5")],
     ids=["gpr", "gpr-lesioned", "mixed"],
 )  # fmt: skip
-def test_pynml_validate_passes_every_test(tmp_path, circuit, lesion):
+def test_pynml_validate_passes_every_test(tmp_path, request, name, lesion):
     """``pynml -validate`` (jNeuroML's validator: the NeuroML v2.3.1 schema, then its tests,
     among them 10020, "Component in population should exist", which looks a population's
     component up among the document's NeuroML elements) passes the exported document."""
+    circuit = request.getfixturevalue("mixed_circuit") if name == "mixed" else basal_ganglia(6)
     path = to_neuroml(circuit, tmp_path / "bg.nml", lesion=lesion)
     code, output = pynml(path.name, "-validate", cwd=tmp_path)
     assert "Valid against schema and all tests" in output, output
@@ -118,11 +94,11 @@ def test_jneuroml_runs_the_gpr_circuit_through_the_five_phases(tmp_path):
     assert out["gpi"][2000, 0] < rest and out["gpi"][3000, 1] < out["gpi"][3000, 0]
 
 
-def test_jneuroml_runs_every_output_function(tmp_path):
+def test_jneuroml_runs_every_output_function(tmp_path, mixed_circuit):
     """The mixed circuit (every output function, a unit starting at 0.1, a lesioned input,
     connections both ways in the document's order) follows neurorat's Euler update at every
     step in jNeuroML (to 1e-5)."""
-    c = mixed_circuit()
+    c = mixed_circuit
     drive = np.zeros((1000, 3), np.float32)
     drive[:, 0] = 0.8
     drive[100:200, 1] = 0.5

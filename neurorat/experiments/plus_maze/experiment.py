@@ -1,16 +1,9 @@
 """The differentially rewarded plus-maze task in closed loop (Koene et al., sec. 4 and 5).
 
-Three stages, 10,250 control steps in all:
-
-1. pre-training test (3000 steps): all lights lit; no reward (the amygdala holds only the
-   pre-conditioned light value); the rat explores in an order set by its starting orientation
-   while the hippocampus maps the maze; when every light is off and the rat is back on the centre
-   sensor, all are lit again (a new trial);
-2. training (3500 steps): guided trials -- only the light of the arm to visit next is lit, in
-   descending order of reward; touching its end wall delivers the arm's reward; on return to the
-   centre the next arm is lit; the amygdala learns place values;
-3. recall (3750 steps): all lights lit, each turned off when visited (and rewarded); relit as in
-   pre-training.
+The task's three stages (pre-training, training, recall; 10,250 control steps in all), its
+lights and its rewards belong to the protocol wrapper
+(:class:`~neurorat.environments.protocol.PlusMazeProtocol`); this module runs the brain in the
+wrapped maze.
 
 The arm-to-reward mapping (7, 5, 3, 1) is permuted per seed, so a descending recall order cannot
 come from the start orientation or a geometric bias. The whole run -- environment step, sensors,
