@@ -43,6 +43,7 @@ _SUBPACKAGES = (
     "errors",
     "exchange",
     "experiments",
+    "fit",
     "lesion",
     "models",
     "parameters",

@@ -35,6 +35,11 @@ class StudyError(NeuroratError):
     different study."""
 
 
+class FitError(NeuroratError):
+    """A fit is misconfigured (a bad target file, search range, option or seed) or its output
+    folder holds a different fit."""
+
+
 class ExportError(NeuroratError):
     """A recording cannot be exported (not a neurorat recording, or a bad selection)."""
 
@@ -56,6 +61,7 @@ class RecordingError(NeuroratError):
 __all__ = [
     "CircuitError",
     "ExportError",
+    "FitError",
     "LesionError",
     "NIRError",
     "NeuroMLError",

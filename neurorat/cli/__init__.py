@@ -24,6 +24,7 @@ COMMANDS = {
     "run": ("neurorat.cli.run", "run"),
     "lesion": ("neurorat.cli.lesion", "lesion"),
     "replicate": ("neurorat.cli.replicate", "replicate"),
+    "fit": ("neurorat.cli.fit", "fit"),
     "plot": ("neurorat.cli.plot", "plot"),
     "describe": ("neurorat.cli.describe", "describe"),
     "export": ("neurorat.cli.export", "export"),

@@ -116,3 +116,76 @@ def jax_setup() -> None:
         enable_compilation_cache()
     except OSError as error:  # an unwritable cache folder only costs time
         click.echo(f"warning: no JAX compilation cache: {error}", err=True)
+
+
+PARAMS_HELP = (
+    "A parameter file (TOML, such as the best.toml a `neurorat fit` writes; docs/fit.md): every "
+    "parameter it sets holds for the whole run or study, as --set would set it."
+)
+"""The help of every command's ``--params FILE``."""
+
+
+def read_params_option(path, param_hint="'--params'") -> dict:
+    """The parameters of a ``--params FILE`` (declared path -> checked value), or ``{}``; a bad
+    file is a usage error (exit 2) naming it, before any work."""
+    if path is None:
+        return {}
+    from neurorat.errors import FitError
+    from neurorat.fit.parameter_file import read_parameters
+
+    try:
+        return read_parameters(path)
+    except FitError as error:
+        raise click.BadParameter(str(error), param_hint=param_hint) from None
+
+
+STUDY_BRAIN_OPTIONS = ("neurons", "neurons_per_channel", "place_code", "override_copy")
+"""The static ``brain.*`` parameters a plus-maze study takes as protocol options (one compile
+for all its conditions); the other static ones need one run each (``neurorat run``)."""
+
+
+def study_parameters(params: dict, protocol: str, param_hint="'--params'") -> tuple[str, dict]:
+    """A ``--params`` file's settings for a study: ``(terms, brain options)``: the per-run
+    parameters as ``path=value`` lesion terms joined by ``+`` (added to every condition), and
+    the static ones the plus-maze study builds its brain with; any other static one is a usage
+    error."""
+    terms, brain = [], {}
+    if params and protocol not in ("plus-maze", "plus_maze"):
+        raise click.BadParameter("a parameter file sets brain parameters of the plus-maze "
+                                 "protocol", param_hint=param_hint)  # fmt: skip
+    for path, value in params.items():
+        if path.startswith("brain."):
+            name = path.split(".", 1)[1]
+            if name not in STUDY_BRAIN_OPTIONS:
+                raise click.BadParameter(
+                    f"{path} is static (it rebuilds the brain), and a study's conditions share "
+                    f"one compile: a study takes only brain.{', brain.'.join(STUDY_BRAIN_OPTIONS)}"
+                    "; run one rat with `neurorat run --params`", param_hint=param_hint,
+                )  # fmt: skip
+            brain[name] = value
+        elif hasattr(value, "shape") and getattr(value, "ndim", 0):
+            raise click.BadParameter(
+                f"{path} is an array; a study's conditions set scalar parameters (use "
+                "`neurorat run --params`)", param_hint=param_hint,
+            )  # fmt: skip
+        else:
+            terms.append(f"{path}={float(value)!r}")
+    return "+".join(terms), brain
+
+
+def with_parameters(conditions, terms: str) -> list[str]:
+    """``conditions`` (``[NAME:]SPEC`` texts) with the lesion terms ``terms`` added to each,
+    every condition keeping its name (``amygdala`` -> ``amygdala:amygdala+motor.x=0.5``,
+    ``sham`` -> ``sham:motor.x=0.5``)."""
+    if not terms:
+        return list(conditions)
+    out = []
+    for text in conditions:
+        text = text.strip()
+        name, sep, rest = text.partition(":")
+        if not (sep and "@" not in name):
+            name, rest = text, text
+        spec = rest.strip()
+        sham = Lesion.parse(spec).is_sham
+        out.append(f"{name.strip()}:{terms if sham else spec + '+' + terms}")
+    return out

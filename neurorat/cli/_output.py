@@ -30,6 +30,7 @@ PRODUCTS = {
     "maze": ("maze.png",),
     "lesion": ("manifest.json", "study.nc", "summary.csv", "study.png", "batches"),
     "replicate": ("manifest.json", "study.nc", "replication.md", "replication.json", "batches"),
+    "fit": ("fit.json", "fit.nc", "best.toml", "state.pkl", "generations"),
     "export": (),  # <stem>_<condition>_seed<seed>.nwb: known by its neurorat.json only
 }
 """The files (or folders) each folder-writing command leaves in its ``--out``."""

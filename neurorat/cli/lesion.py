@@ -17,6 +17,7 @@ from pathlib import Path
 import click
 
 from neurorat._core.atomic import atomic_path
+from neurorat.cli._common import PARAMS_HELP
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS, STAGES
 
 KEY_PANELS_PER_ROW = 3
@@ -81,6 +82,11 @@ def _parse_seeds(ctx, param, value):
     help="Also keep every run's recording in study.nc (about 11 MB per plus-maze run).",
 )
 @click.option(
+    "--params", "params_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    metavar="FILE", help=PARAMS_HELP + " Its per-run parameters are added to every condition "
+    "(a condition setting one of them too is refused).",
+)  # fmt: skip
+@click.option(
     "--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="Output folder."
 )
 @click.option(
@@ -119,8 +125,9 @@ def _parse_seeds(ctx, param, value):
 )
 @click.option("--quiet", is_flag=True, hidden=True, help="No progress bar.")
 @click.pass_context
-def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           neurons, neurons_per_channel, steps_per_stage, resamples, yes, quiet):  # fmt: skip
+def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, params_file, out,
+           scheduler, neurons, neurons_per_channel, steps_per_stage, resamples, yes,
+           quiet):  # fmt: skip
     """Run a lesion study: every --condition x --seeds animals of the protocol, as vmapped
     batches; write OUT/study.nc, OUT/summary.csv and OUT/study.png and print the summary
     (mean, 95% bootstrap CI, Hedges' g and permutation p-value against sham). Rerun the same
@@ -139,7 +146,7 @@ def lesion(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
             brain = _brain_options(ctx, protocol, neurons, neurons_per_channel)
             ds, plan = _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out,
                               scheduler, steps_per_stage, resamples, yes, quiet,
-                              brain=brain)  # fmt: skip
+                              brain=brain, params=params_file)  # fmt: skip
             _interrupt.check()
             written = [out / "study.nc"]
             written += _summarise(ds, plan, out, resamples)
@@ -174,15 +181,30 @@ def _brain_options(ctx, protocol, neurons, neurons_per_channel) -> dict:
 
 
 def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, scheduler,
-           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None):  # fmt: skip
+           steps_per_stage, resamples, yes, quiet, *, command="lesion", brain=None,
+           params=None):  # fmt: skip
     """Plan, check, size and run the study (every refusal before any work); ``command`` names
     the command whose results ``out`` holds (``neurorat replicate`` runs its study here too);
-    ``brain``: the plus-maze study's brain options (``{"neurons": "lif"}``)."""
-    from neurorat.cli._common import jax_setup
+    ``brain``: the plus-maze study's brain options (``{"neurons": "lif"}``); ``params``: a
+    ``--params`` file, whose per-run parameters are added to every condition and whose static
+    brain options join ``brain``."""
+    from neurorat.cli._common import (
+        jax_setup,
+        read_params_option,
+        study_parameters,
+        with_parameters,
+    )
     from neurorat.cli._output import MANIFEST, prepare_output
     from neurorat.lesion import LesionError
     from neurorat.studies import StudyError, plan_study, run_study
 
+    terms, file_brain = study_parameters(read_params_option(params), protocol)
+    both = sorted(set(file_brain) & set(brain or {}))
+    if both:
+        raise click.BadParameter(f"brain.{both[0]} is set by both --params and --neurons",
+                                 param_hint="'--params'")  # fmt: skip
+    brain = {**file_brain, **(brain or {})}
+    conditions = with_parameters(conditions, terms)
     options = None
     if steps_per_stage is not None:
         if protocol == "selection":
@@ -214,6 +236,7 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         "protocol": protocol, "conditions": list(conditions), "seeds": seeds_text(plan.seeds),
         "physics": physics, "batch_size": batch_size, "record": record,
         "steps_per_stage": steps_per_stage, "scheduler": scheduler, **(brain or {}),
+        "params": None if params is None else str(params),
     })  # fmt: skip
     problems = plan.resource_problems(summary_bytes(len(plan.seeds), resamples), "the summary")
     seconds = plan.estimate_seconds()

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import click
 
+from neurorat.cli._common import PARAMS_HELP
 from neurorat.cli.lesion import MAX_HOURS, _parse_seeds
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS
 
@@ -46,6 +47,11 @@ DEFAULT_OUT = "out/replication-{physics}"
 )
 @click.option("--sham-only", is_flag=True, help="Run the sham condition alone (no lesions).")
 @click.option(
+    "--params", "params_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    metavar="FILE", help=PARAMS_HELP + " Every group (sham and each lesion) runs with them: "
+    "`--params best.toml` reports a fit on unseen seeds.",
+)  # fmt: skip
+@click.option(
     "--batch-size", default=16, show_default=True, type=int, help="Runs per vmapped batch."
 )
 @click.option(
@@ -60,8 +66,8 @@ DEFAULT_OUT = "out/replication-{physics}"
               help="Bootstrap and permutation resamples of the table.")  # fmt: skip
 @click.option("--quiet", is_flag=True, hidden=True, help="No progress bar.")
 @click.pass_context
-def replicate(ctx, physics, seeds, out, sham_only, batch_size, yes, steps_per_stage, resamples,
-              quiet):  # fmt: skip
+def replicate(ctx, physics, seeds, out, sham_only, params_file, batch_size, yes, steps_per_stage,
+              resamples, quiet):  # fmt: skip
     """Regenerate the replication table: the plus-maze study of sham and the replication's
     lesions (amygdala, hippocampus = place_cells, place_value = place_cells->amygdala,
     no_training_learning = its learning off during training, ventral_stn, dopamine_depleted =
@@ -88,7 +94,7 @@ def replicate(ctx, physics, seeds, out, sham_only, batch_size, yes, steps_per_st
         conditions = _conditions(steps_per_stage, sham_only)
         ds, _ = _study(ctx, "plus_maze", conditions, seeds, physics, batch_size, False, out,
                        None, steps_per_stage, resamples, yes, quiet,
-                       command="replicate")  # fmt: skip
+                       command="replicate", params=params_file)  # fmt: skip
         written = [out / "study.nc", *_write_table(ds, out, resamples)]
     click.echo("wrote " + ", ".join(str(p) for p in written))
 

@@ -6,7 +6,15 @@ from pathlib import Path
 
 import click
 
-from neurorat.cli._common import SEED, interruptible, jax_setup, kept_files, parse_lesions
+from neurorat.cli._common import (
+    PARAMS_HELP,
+    SEED,
+    interruptible,
+    jax_setup,
+    kept_files,
+    parse_lesions,
+    read_params_option,
+)
 from neurorat.cli._output import prepare_output
 from neurorat.environments.constants import DEFAULT_PHYSICS, PHYSICS, PRETRAINING, RECALL
 
@@ -46,6 +54,10 @@ PROTOCOLS = ("plus-maze", "plus_maze")
     "Every path, its range and source: docs/brain.md.",
 )
 @click.option(
+    "--params", "params_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    metavar="FILE", help=PARAMS_HELP + " A parameter set by both --params and --set is refused.",
+)  # fmt: skip
+@click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
     required=True,
@@ -60,7 +72,7 @@ PROTOCOLS = ("plus-maze", "plus_maze")
     help="Shorten every stage to this many steps (tests and demos).",
 )
 @click.pass_context
-def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
+def run(ctx, protocol, seed, physics, lesions, settings, params_file, out, steps_per_stage):
     """Run the three stages of the plus-maze task (pre-training, training, recall) and write
     recording.nc, metrics.json and the figures into OUT."""
     written = []
@@ -73,7 +85,7 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
         protocol_ = PlusMazeProtocol()
         if steps_per_stage is not None:
             protocol_ = PlusMazeProtocol(steps_per_stage, steps_per_stage, steps_per_stage)
-        parameters = _parameters(settings)
+        parameters = _parameters(settings, read_params_option(params_file))
         lesion = _lesion(lesions, parameters, protocol_.total)
         prepare_output(out, "run", dict(ctx.params, protocol="plus-maze", lesions=str(lesion)))
         jax_setup()
@@ -84,6 +96,8 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
         experiment = PlusMazeExperiment(physics, protocol=protocol_, parameters=parameters)
         total = experiment.protocol.total
         set_text = f", parameters {' '.join(settings)}" if settings else ""
+        if params_file is not None:
+            set_text += f", parameter file {params_file}"
         click.echo(
             f"plus maze: {total} control steps ({total * experiment.env.control_dt:.0f} s "
             f"simulated) on {physics} physics, seed {seed}, lesion {lesion}{set_text}"
@@ -100,15 +114,24 @@ def run(ctx, protocol, seed, physics, lesions, settings, out, steps_per_stage):
     )
 
 
-def _parameters(settings) -> dict:
-    """The ``--set`` options as checked parameter settings (a usage error names the bad one)."""
+def _parameters(settings, from_file=None) -> dict:
+    """The ``--set`` options as checked parameter settings (a usage error names the bad one),
+    with those of a ``--params`` file (``from_file``, checked already); a parameter set by
+    both is refused."""
     from neurorat.models.rat.brain import brain_parameters
     from neurorat.parameters import ParameterError
 
     try:
-        return brain_parameters().parse_all(settings)
+        parameters = brain_parameters().parse_all(settings)
     except ParameterError as error:
         raise click.BadParameter(str(error), param_hint="'--set'") from None
+    both = [p for p in parameters if p in (from_file or {})]
+    if both:
+        raise click.BadParameter(
+            f"parameter {both[0]!r} is set by both --set and --params: set it once",
+            param_hint="'--set'",
+        )
+    return {**(from_file or {}), **parameters}
 
 
 def _lesion(specs, parameters: dict, steps: int):
