@@ -14,9 +14,13 @@ own)::
     source = "During the pre-training test phase clear selection occurred 94.5% of the time"
     weight = 1.0                              # optional, default 1
 
-The **loss** of a candidate is the weighted sum of each target's squared excess: how far its
-measure lies outside what the target accepts, in units of the tolerance, capped at
-:data:`EXCESS_CAP` (a measure that cannot be computed, NaN, costs the cap):
+The **loss** of a candidate is the weighted sum over targets of a penalty of each target's
+*excess*: how far its measure lies outside what the target accepts, in units of the tolerance.
+The penalty is the squared excess up to :data:`EXCESS_CAP` tolerances and grows linearly beyond
+(a Huber penalty), so that a candidate far off on one target is not drowned out by it while the
+search still sees which of two far-off candidates is nearer (a flat cap would make every
+candidate beyond it look alike). A measure that cannot be computed (NaN) has the excess
+:data:`NAN_EXCESS`:
 
 * ``within``: accepted when ``|measure - target| <= tolerance``; excess
   ``max(0, |measure - target| - tolerance) / tolerance``;
@@ -43,8 +47,20 @@ from neurorat.fit import measures
 
 KINDS = ("within", "at_least", "at_most")
 EXCESS_CAP = 10.0
-"""The largest excess one target adds (in tolerances, before squaring): a candidate far off on
-one target is not drowned out by it, and a NaN measure costs this much."""
+"""The excess (in tolerances) beyond which a target's penalty grows linearly, not
+quadratically."""
+NAN_EXCESS = 2 * EXCESS_CAP
+"""The excess of a measure that cannot be computed (NaN, or infinite on the wrong side)."""
+
+
+def penalty(excess):
+    """The loss term of an excess ``e >= 0`` (tolerances): ``e**2`` up to :data:`EXCESS_CAP`,
+    then linear with the same slope (``cap**2 + 2 cap (e - cap)``); works on arrays."""
+    import numpy as np
+
+    e = np.asarray(excess, float)
+    c = EXCESS_CAP
+    return np.where(e <= c, e**2, c**2 + 2 * c * (e - c))
 
 KOENE = Path(__file__).parent / "targets" / "koene.toml"
 """The paper's targets (Koene et al., sec. 5 and 6, and the task's own criteria)."""
@@ -67,24 +83,25 @@ class Target:
     weight: float = 1.0
 
     def excess(self, value: float) -> float:
-        """How far ``value`` lies outside what the target accepts, in tolerances (capped)."""
+        """How far ``value`` lies outside what the target accepts, in tolerances (0: met;
+        :data:`NAN_EXCESS` for a measure that cannot be computed)."""
         if not math.isfinite(value):
             if value == math.inf and self.kind == "at_least":
                 return 0.0
             if value == -math.inf and self.kind == "at_most":
                 return 0.0
-            return EXCESS_CAP
+            return NAN_EXCESS
         if self.kind == "within":
             off = abs(value - self.target) - self.tolerance
         elif self.kind == "at_least":
             off = self.target - value
         else:
             off = value - self.target
-        return min(EXCESS_CAP, max(0.0, off) / self.tolerance)
+        return max(0.0, off) / self.tolerance
 
     def loss(self, value: float) -> float:
-        """The target's term of the loss: ``weight * excess**2``."""
-        return self.weight * self.excess(value) ** 2
+        """The target's term of the loss: ``weight * penalty(excess)``."""
+        return self.weight * float(penalty(self.excess(value)))
 
     def describe(self) -> str:
         """The target as text: ``clean_selection_recall within 0.05 of 0.983``."""

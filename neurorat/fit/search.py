@@ -38,7 +38,7 @@ from neurorat._core.seeds import SeedError, parse_seeds
 from neurorat.environments.constants import DEFAULT_PHYSICS
 from neurorat.errors import FitError, LesionError, StudyError
 from neurorat.fit import measures as _measures
-from neurorat.fit.loss import TargetSet, load_targets
+from neurorat.fit.loss import TargetSet, load_targets, penalty
 from neurorat.fit.space import SearchSpace, search_space
 from neurorat.runtime import interrupt as _interrupt
 from neurorat.runtime.progress import NoProgressMeter, check_meter
@@ -62,6 +62,9 @@ DEFAULT_GENERATIONS = 20
 DEFAULT_SIGMA = 0.25
 """The initial step size in the unit cube: a quarter of every search range."""
 DEFAULT_BATCH = 64
+MIN_POPULATION = 4
+"""The smallest CMA-ES population: with fewer than 4 candidates it keeps one parent, and its
+rank-mu update has zero weight (cmaes divides by it)."""
 
 
 def _optimiser_version() -> str:
@@ -140,7 +143,9 @@ def _check_seeds(seeds) -> list[int]:
         elif isinstance(seeds, int | np.integer) and not isinstance(seeds, bool):
             seeds = range(int(seeds))
         seeds = [int(s) for s in seeds]
-    except (SeedError, TypeError, ValueError):
+    except SeedError as error:
+        raise FitError(f"seeds: {error}") from None
+    except (TypeError, ValueError):
         raise FitError(f"seeds must be a count, a range 'A-B' or a list, got {seeds!r}") from None
     if not seeds:
         raise FitError("a fit needs at least one seed")
@@ -194,7 +199,7 @@ def plan_fit(
     :class:`~neurorat.errors.FitError`."""
     target_set = load_targets(targets)
     space = search_space(free, defaults=default_free)
-    population = _check_int(population, "population", 2)
+    population = _check_int(population, "population", MIN_POPULATION)
     generations = _check_int(generations, "generations", 1)
     batch_size = _check_int(batch_size, "batch_size", 1)
     seed = _check_int(seed, "seed", 0)
@@ -281,10 +286,17 @@ def _read_state(out: Path):
         raise FitError(f"{path} cannot be read as the fit's optimiser state: {error}") from None
     if not isinstance(state, dict) or "generation" not in state:
         raise FitError(f"{path} is not a fit's optimiser state")
+    if state.get("rng") is not None:
+        state["optimiser"]._rng.set_state(state["rng"])
     return state
 
 
 def _write_state(out: Path, state: dict) -> None:
+    """Pickle the fit's state atomically. ``cmaes.CMA`` leaves its random generator out of its
+    pickle (an unpickled one draws from a fresh, unseeded generator), so the generator's state
+    is kept beside it and put back on reading: a resumed fit asks the candidates an
+    uninterrupted one would (tests/fit/test_fit.py)."""
+    state = {**state, "rng": state["optimiser"]._rng.get_state()}
     with atomic_path(out / STATE) as tmp, open(tmp, "wb") as handle:
         pickle.dump(state, handle, protocol=pickle.HIGHEST_PROTOCOL)
 
@@ -385,7 +397,7 @@ def run_fit(plan: FitPlan, *, meter=None) -> FitResult:
             excess = np.array([[t.excess(v[plan.measures.index(t.measure)])
                                 for t in plan.targets.targets] for v in values])  # fmt: skip
             weights = np.array([t.weight for t in plan.targets.targets])
-            loss = (weights * excess**2).sum(axis=1)
+            loss = (weights * penalty(excess)).sum(axis=1)
             history.append({"generation": g, "unit": candidates, "measures": values,
                             "excess": excess, "loss": loss,
                             "sigma": state.get("sigma", plan.sigma)})  # fmt: skip
@@ -495,7 +507,7 @@ def history_dataset(plan: FitPlan, history: list[dict]) -> xr.Dataset:
     )
     ds["value"].attrs["long_name"] = "each candidate's parameter values"
     ds["unit"].attrs["long_name"] = "the candidate in the unit cube the optimiser searches"
-    ds["loss"].attrs["long_name"] = "sum over targets of weight x excess^2"
+    ds["loss"].attrs["long_name"] = "sum over targets of weight x penalty(excess) (loss.py)"
     ds["excess"].attrs["long_name"] = "how far each measure lies outside its target, in tolerances"
     ds["best_loss"].attrs["long_name"] = "the lowest loss up to each generation"
     ds["sigma"].attrs["long_name"] = "CMA-ES step size (unit cube) when the generation was asked"

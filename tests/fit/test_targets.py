@@ -8,7 +8,7 @@ import math
 import pytest
 
 from neurorat.errors import FitError
-from neurorat.fit.loss import EXCESS_CAP, KOENE, Target, load_targets
+from neurorat.fit.loss import EXCESS_CAP, KOENE, NAN_EXCESS, Target, load_targets, penalty
 
 
 def test_the_papers_targets_carry_their_numbers_and_sources():
@@ -39,16 +39,26 @@ def test_the_papers_targets_carry_their_numbers_and_sources():
         ("at_least", 0.4, 2.0),
         ("at_most", 0.1, 0.0),
         ("at_most", 0.6, 2.0),
-        ("within", 100.0, EXCESS_CAP),  # capped
-        ("within", math.nan, EXCESS_CAP),
+        ("within", 100.0, (100 - 0.55) / 0.05),  # far off: not capped
+        ("within", math.nan, NAN_EXCESS),
         ("at_least", math.inf, 0.0),
-        ("at_most", math.inf, EXCESS_CAP),
+        ("at_most", math.inf, NAN_EXCESS),
     ],
 )
 def test_excess_in_tolerances(kind, value, excess):
     target = Target("clean_selection_recall", 0.5, 0.05, "a sentence", kind=kind, weight=2.0)
     assert target.excess(value) == pytest.approx(excess)
-    assert target.loss(value) == pytest.approx(2.0 * excess**2)
+    assert target.loss(value) == pytest.approx(2.0 * float(penalty(excess)))
+
+
+def test_the_penalty_is_quadratic_then_linear_and_keeps_ordering_far_off():
+    c = EXCESS_CAP
+    assert penalty(3.0) == 9.0 and penalty(c) == c**2
+    assert penalty(c + 1) == pytest.approx(c**2 + 2 * c)  # the slope at the cap, continued
+    assert penalty(50.0) < penalty(60.0)  # two far-off candidates still ordered
+    # continuous and convex at the joint
+    eps = 1e-6
+    assert penalty(c + eps) - penalty(c) == pytest.approx(penalty(c) - penalty(c - eps), rel=1e-3)
 
 
 def write(tmp_path, text):
