@@ -62,6 +62,7 @@ def penalty(excess):
     c = EXCESS_CAP
     return np.where(e <= c, e**2, c**2 + 2 * c * (e - c))
 
+
 KOENE = Path(__file__).parent / "targets" / "koene.toml"
 """The paper's targets (Koene et al., sec. 5 and 6, and the task's own criteria)."""
 
