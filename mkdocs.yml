@@ -59,6 +59,7 @@ nav:
   - Analysis: analysis.md
   - Recordings: recordings.md
   - Replication: replication.md
+  - Fitting: fit.md
   - Benchmarks: benchmarks.md
   - API reference:
       - Populations: reference/populations.md

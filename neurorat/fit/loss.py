@@ -134,6 +134,15 @@ class TargetSet:
             out.append(t.measure if seen[t.measure] == 1 else f"{t.measure}#{seen[t.measure]}")
         return out
 
+    def label(self) -> str:
+        """Where the targets come from, for outputs: the paper's file as its path in the
+        package (``neurorat/fit/targets/koene.toml``), another file as given."""
+        if not self.path:
+            return "the given targets"
+        if Path(self.path).resolve() == KOENE.resolve():
+            return "neurorat/fit/targets/koene.toml"
+        return self.path
+
     @property
     def measures(self) -> list[str]:
         """The distinct measures the targets read, in order."""

@@ -151,7 +151,7 @@ def write_best(result, plan) -> Path:
 
     g, c = result.best
     seeds = result.history.attrs.get("seeds", "")
-    targets = plan.targets.path or "the given targets"
+    targets = plan.targets.label()
     source = (f"fitted to {targets} on seeds {seeds} ({plan.physics}) by neurorat fit, "
               f"generation {g}, candidate {c}")  # fmt: skip
     fit = {"loss": result.best_loss, "generation": g, "candidate": c,

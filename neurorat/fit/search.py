@@ -107,7 +107,7 @@ class FitPlan:
         free = ", ".join(f"{p.path} [{p.low:g}, {p.high:g}]" for p in self.space.parameters)
         lines = [
             f"fit of {self.space.dimension} parameters to {len(self.targets.targets)} targets "
-            f"({self.targets.path or 'given'}) by CMA-ES: population {self.population}, "
+            f"({self.targets.label()}) by CMA-ES: population {self.population}, "
             f"{self.generations} generations, step size {self.sigma:g} of each range, seed "
             f"{self.seed}",
             f"free: {free}",

@@ -118,3 +118,10 @@ def test_a_missing_target_file_or_folder(tmp_path):
         load_targets(tmp_path / "nothing.toml")
     with pytest.raises(FitError, match="is a folder"):
         load_targets(tmp_path)
+
+
+def test_the_papers_file_is_named_by_its_place_in_the_package(tmp_path):
+    assert load_targets().label() == "neurorat/fit/targets/koene.toml"
+    path = tmp_path / "mine.toml"
+    path.write_text(GOOD)
+    assert load_targets(path).label() == str(path)
