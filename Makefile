@@ -16,7 +16,7 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	touch $@
 
 run: $(VENV)/.installed
-	$(BIN)/neurorat run plus-maze --physics brax --seed 0 --out $(OUT)/plus-maze
+	$(BIN)/neurorat run plus-maze --physics brax --seed 1060 --out $(OUT)/plus-maze
 	@echo "make run: the plus-maze replication is in $(OUT)/plus-maze (recording.nc, metrics.json, place_map.png, trajectory_*.png, selection.png)"
 
 test: $(VENV)/.installed
