@@ -4,7 +4,7 @@ Run with ``python benchmarks/bench_study_host.py [--steps-per-stage 1000] [--see
 [--batch-size 64[,128,...]] [--baseline]``. A warm-up study (16 seeds of the 4 conditions, which compiles
 the batch) comes first; then a study of ``--seeds`` seeds (from 100) of the same 4 conditions in
 batches of ``--batch-size`` is timed, in memory (a comma-separated list sweeps the sizes). ``PlusMazeExperiment.run_pairs`` (the
-simulation) and each batch's run (``neurorat.studies.core._run_batch``) are timed by wrapping
+simulation) and each batch's run (``neurorat.studies.batch._run_batch``) are timed by wrapping
 them, so the study's wall time splits into the simulation, the host work of each batch (each
 lane's metrics, its recording) and the rest (the batches' assembly into the study). Printed: the
 study's steady-state rat-steps/s (one rat advanced by one control step), each part in seconds

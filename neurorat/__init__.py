@@ -42,6 +42,7 @@ _SUBPACKAGES = (
     "errors",
     "exchange",
     "experiments",
+    "fit",
     "lesion",
     "models",
     "parameters",

@@ -32,6 +32,7 @@ PRODUCTS = {
     "lesion": ("manifest.json", "study.nc", "summary.csv", "study.png", "firing_rates.md",
                "batches"),
     "replicate": ("manifest.json", "study.nc", "replication.md", "replication.json", "batches"),
+    "fit": ("fit.json", "fit.nc", "best.toml", "state.pkl", "generations"),
     "export": (),  # <stem>_<condition>_seed<seed>.nwb: known by its neurorat.json only
 }  # fmt: skip
 """The files (or folders) each folder-writing command leaves in its ``--out``."""

@@ -89,22 +89,20 @@ import numpy as np
 
 from neurorat._core.atomic import atomic_path
 from neurorat.errors import NeuroMLError
-
-DEFINITIONS_SUFFIX = ".lems.xml"
-"""The components of ``bg.nml``'s new types are written to ``bg.lems.xml``
-(:func:`definitions_path`)."""
+from neurorat.exchange.neuroml_conventions import (
+    DEFINITIONS_SUFFIX,
+    LIVE_END,
+    THRESHOLD,
+    definitions_path,
+)
+from neurorat.exchange.neuroml_conventions import require_neuroml as _require_neuroml
+from neurorat.exchange.neuroml_conventions import require_pylems as _require_pylems
 
 LATCHED_END = "latched_end"
 """The presynaptic end of a connection from a unit that comes before its target: NeuroML's
 ``silentSynapse`` (it adds no current and holds a copy of its unit's ``v`` taken before the
 unit's update)."""
 
-LIVE_END = "live_end"
-"""The presynaptic end of a connection from a unit that comes after its target (or is the
-target): a ``neuroratLiveEnd`` (no current, no copy: its peer reads the unit's ``v``)."""
-
-THRESHOLD = "1e30 V"
-"""The firing threshold of every unit's ``iafCell``: never reached, so the cell never fires."""
 
 _LEMS_NS = "http://www.neuroml.org/lems/0.7.6"
 
@@ -158,13 +156,6 @@ def output_type(function: str) -> str:
     """The ComponentType of the read-out of units with output ``function``
     (``"Ramp"`` -> ``"neuroratRampOutput"``)."""
     return f"neurorat{function}Output"
-
-
-def definitions_path(path) -> Path:
-    """The LEMS file of components written next to the NeuroML document ``path``
-    (``bg.nml`` -> ``bg.lems.xml``)."""
-    path = Path(path)
-    return path.with_name(path.stem + DEFINITIONS_SUFFIX)
 
 
 def simulation_path(path) -> Path:
@@ -977,25 +968,3 @@ def _number(value) -> str:
 def _number_or_array(value) -> str:
     array = np.asarray(value)
     return _number(array) if array.ndim == 0 else str(array.tolist())
-
-
-def _require_neuroml():
-    try:
-        import neuroml
-        import neuroml.writers
-    except ImportError:
-        raise ImportError(
-            "NeuroML export needs libNeuroML: pip install 'neurorat[exchange]' "
-            "(or pip install libneuroml)"
-        ) from None
-    return neuroml, neuroml.writers
-
-
-def _require_pylems():
-    try:
-        import lems  # noqa: F401
-    except ImportError:
-        raise ImportError(
-            "running or flattening LEMS needs pylems: pip install 'neurorat[exchange]' "
-            "(or pip install pylems)"
-        ) from None

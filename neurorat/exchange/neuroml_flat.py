@@ -9,7 +9,7 @@ new types from the LEMS file) and writes one LEMS ComponentType holding the whol
 
 - every unit's ``iafCell`` (NeuroML's core type, its equations as NeuroML's ``Cells.xml`` gives
   them: ``C dv/dt = gL (E - v) + iSyn``, ``v = E`` at the start; its threshold must be
-  :data:`~neurorat.exchange.neuroml.THRESHOLD`, never reached, so the reset is left out) as
+  :data:`~neurorat.exchange.neuroml_conventions.THRESHOLD`, never reached, so the reset is left out) as
   one state variable;
 - every current attached to it as a term of its ``iSyn``: each continuous connection's
   postsynaptic end (the derived variables of its ComponentType, as the document defines them,
@@ -32,12 +32,12 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from neurorat.errors import NeuroMLError
-from neurorat.exchange.neuroml import (
+from neurorat.exchange.neuroml_conventions import (
     LIVE_END,
     THRESHOLD,
-    _require_neuroml,
-    _require_pylems,
     definitions_path,
+    require_neuroml,
+    require_pylems,
 )
 
 _SIMULATION_TYPES = """\
@@ -198,8 +198,8 @@ def flat_simulation(nml: Path, dt: float, steps: int, output_file: str) -> str:
     """The flattened LEMS simulation of the NeuroML document ``nml`` and its LEMS components
     (module docstring): ``steps`` steps of ``dt``, every unit's ``y`` written to
     ``output_file`` (columns ``<population>_<unit>``)."""
-    _require_neuroml()
-    _require_pylems()
+    require_neuroml()
+    require_pylems()
     import neuroml.loaders
 
     nml = Path(nml)
