@@ -1,7 +1,7 @@
 """Brax's PPO trained on the plus maze, next to the rat brain's reward rate in the same task.
 
 The policy sees what the rat senses (the flat `Observation`, via `RLWrapper`) in the very
-environment of the brain's experiment (`PlusMazeExperiment().env`: its maze, control step and
+environment of the brain's experiment (`PlusMazeExperiment().env.unwrapped`: its maze, control step and
 per-seed reward mapping), with the recall stage's trials (`RelightWrapper`: all lights relit on
 return to the centre). Both are scored as reward per minute of simulated time: PPO over its
 evaluation episodes, the brain over its recall stage (after pre-training and guided training).
@@ -59,7 +59,7 @@ def train_ppo(size: dict, seed: int = 0):
     from neurorat.environments import RelightWrapper, RLWrapper
     from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
-    maze_env = PlusMazeExperiment("kinematic").env
+    maze_env = PlusMazeExperiment("kinematic").env.unwrapped  # the maze without the protocol
     network = functools.partial(
         ppo_networks.make_ppo_networks,
         policy_hidden_layer_sizes=(64, 64),
@@ -100,7 +100,7 @@ def evaluate(policy, size: dict, episodes: int = EVAL_EPISODES, seed: int = EVAL
     from neurorat.environments import RelightWrapper, RLWrapper
     from neurorat.experiments.plus_maze.experiment import PlusMazeExperiment
 
-    env = RLWrapper(RelightWrapper(PlusMazeExperiment("kinematic").env))
+    env = RLWrapper(RelightWrapper(PlusMazeExperiment("kinematic").env.unwrapped))
 
     def episode(key):
         start, act = jax.random.split(key)
