@@ -36,7 +36,7 @@ PRODUCTS = {
     "export": (),  # <stem>_<condition>_seed<seed>.nwb: known by its neurorat.json only
 }  # fmt: skip
 """The files (or folders) each folder-writing command leaves in its ``--out``."""
-FOLDERS = ("batches",)
+FOLDERS = ("batches", "generations")
 """The products that are folders (the others are files)."""
 
 
@@ -239,7 +239,7 @@ def _check_products(out: Path, command: str, param_hint) -> None:
             kind = "a file" if name in FOLDERS else "a folder"
             raise click.BadParameter(
                 f"{path} is {kind}, where 'neurorat {command}' writes "
-                f"{'its batches' if name in FOLDERS else 'a file'}; move it away first",
+                f"{'a folder' if name in FOLDERS else 'a file'}; move it away first",
                 param_hint=param_hint,
             )
 

@@ -55,7 +55,7 @@ def test_free_narrows_a_default_and_adds_another():
         ("motor.disinhibiton=0.3:0.9", ["unknown parameter", "did you mean 'motor.disinhibition'"]),
         ("motor.disinhibition=0.9:0.3", ["low end must be below"]),
         ("motor.disinhibition=0.3:1.5", ["outside the declared range [0, 1]"]),
-        ("hippocampus.place_width=0:0.3", ["outside the declared range (0, inf)"]),
+        ("hippocampus.place_width=0:0.3", ["outside the declared range [0.001, 10]"]),
         ("motor.disinhibition=0.3:inf", ["finite"]),
         ("brain.override_gain=1:20", ["static"]),
         ("dorsal.dopamine=0.1:0.5", ["cannot vary it", "resting output"]),
