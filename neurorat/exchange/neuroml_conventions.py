@@ -27,6 +27,8 @@ def definitions_path(path) -> Path:
 
 
 def require_neuroml():
+    """libNeuroML's ``neuroml`` and ``neuroml.writers``; an ImportError naming the extra
+    without it."""
     try:
         import neuroml
         import neuroml.writers
@@ -39,6 +41,7 @@ def require_neuroml():
 
 
 def require_pylems():
+    """Check that pylems is installed; an ImportError naming the extra without it."""
     try:
         import lems  # noqa: F401
     except ImportError:
