@@ -172,6 +172,12 @@ def compile_circuit(circuit, dt: float) -> CompiledCircuit:
     return compiled
 
 
+def clear_compiled_circuits() -> None:
+    """Forget every cached :class:`CompiledCircuit` (and the programs its runners compiled):
+    see :func:`neurorat.runtime.memory.release_compiled_programs`."""
+    _CACHE.clear()
+
+
 def check_dt(dt) -> float:
     """``dt`` must be a positive finite number of seconds."""
     try:

@@ -15,9 +15,11 @@ __getattr__, __dir__, __all__ = lazy_attributes(
     __name__,
     {
         "enable_compilation_cache": "neurorat.runtime.cache",
+        "memory_maps": "neurorat.runtime.memory",
         "NoProgressMeter": "neurorat.runtime.progress",
         "Program": "neurorat.runtime.loop",
         "Recording": "neurorat.runtime.recording",
+        "release_compiled_programs": "neurorat.runtime.memory",
         "TextProgressMeter": "neurorat.runtime.progress",
         "TqdmProgressMeter": "neurorat.runtime.progress",
         "run": "neurorat.runtime.loop",

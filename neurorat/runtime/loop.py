@@ -26,7 +26,6 @@ arrays to record.
 from __future__ import annotations
 
 import dataclasses
-import weakref
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 
@@ -124,9 +123,6 @@ class _Compiled:
     shapes: set = dataclasses.field(default_factory=set)
 
 
-_COMPILED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def compiled(program: Program) -> Callable:
     """The compiled chunk function of ``program`` (made when first asked for, then reused):
     exported to disk (:class:`~neurorat.runtime.export.ExportedProgram`) when the program says
@@ -135,7 +131,9 @@ def compiled(program: Program) -> Callable:
 
 
 def _compiled(program: Program) -> _Compiled:
-    found = _COMPILED.get(program)
+    # Kept on the program itself, so it lives and dies with it. (A weak-keyed table would
+    # never let a program go: its compiled form refers back to it, through ``program.chunk``.)
+    found = program.__dict__.get("_compiled")
     if found is None:
         if program.export is not None:
             call = ExportedProgram(
@@ -147,7 +145,8 @@ def _compiled(program: Program) -> _Compiled:
                 program.chunk, carry_argument=1, allowed=program.kernel,
                 max_bytes=program.kernel_bytes,
             )  # fmt: skip
-        found = _COMPILED[program] = _Compiled(call)
+        found = _Compiled(call)
+        object.__setattr__(program, "_compiled", found)
     return found
 
 
