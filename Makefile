@@ -4,6 +4,8 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out
+# the test processes of `make test` and `make quick` (pytest-xdist; each file runs in one)
+TEST_WORKERS ?= 2
 
 .PHONY: run test quick lint bench docs clean
 
@@ -22,10 +24,10 @@ run: $(VENV)/.installed
 test: $(VENV)/.installed
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 quick: $(VENV)/.installed
-	$(BIN)/python -m pytest -m 'not slow' -x -q
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m 'not slow' -x -q
 
 lint: $(VENV)/.installed
 	$(BIN)/ruff check . && $(BIN)/ruff format --check neurorat tests benchmarks examples

@@ -35,8 +35,7 @@ ALONE = {  # the same runs, each by an experiment built with its parameters
 }
 
 
-def metrics_alone(parameters: dict, lesion: str, seed: int) -> dict:
-    exp = PlusMazeExperiment("kinematic", PlusMazeProtocol(**TINY), parameters=parameters)
+def metrics_alone(exp, lesion: str, seed: int) -> dict:
     parsed = Lesion.parse(lesion)
     one = {k: v[0] for k, v in exp.run_pairs([(parsed, seed)]).items()}
     ds = exp.to_dataset(one, seeds=[seed], lesions=[parsed], batched=False)
@@ -69,8 +68,9 @@ def test_a_parameter_condition_equals_its_runs_done_one_by_one(mixed):
     ds, _, _ = mixed
     recorded = json.loads(ds.attrs["parameters"])
     for condition, (parameters, lesion) in ALONE.items():
-        for seed in (0, 1):
-            alone, used = metrics_alone(parameters, lesion, seed)
+        exp = PlusMazeExperiment("kinematic", PlusMazeProtocol(**TINY), parameters=parameters)
+        for seed in (0, 1):  # each run alone, by an experiment built with the parameters
+            alone, used = metrics_alone(exp, lesion, seed)
             assert recorded[condition] == used, condition
             for name, value in alone.items():
                 got = ds[name].sel(condition=condition, seed=seed).item()
