@@ -54,6 +54,22 @@ def _release_programs_after_the_module(request):
     release_compiled_programs()
 
 
+@pytest.fixture
+def no_run(monkeypatch):
+    """Fail the test if a study's batch runs, a fit evaluates a candidate or a plus-maze closed
+    loop is built: for input that a command must refuse before computing anything."""
+    from neurorat.experiments.plus_maze import experiment
+    from neurorat.fit import search
+    from neurorat.studies import batch
+
+    def boom(*args, **kwargs):
+        raise AssertionError("the command started computing despite bad input")
+
+    monkeypatch.setattr(batch, "_run_batch", boom)
+    monkeypatch.setattr(search, "_evaluate", boom)
+    monkeypatch.setattr(experiment, "PlusMazeExperiment", boom)
+
+
 def pytest_sessionfinish(session):
     """On a pytest-xdist worker, hand the peak to the controller, which prints the summary."""
     output = getattr(session.config, "workeroutput", None)

@@ -214,21 +214,3 @@ def study_parameters(params: dict, protocol: str, param_hint="'--params'") -> tu
         else:
             terms.append(f"{path}={float(value)!r}")
     return "+".join(terms), brain
-
-
-def with_parameters(conditions, terms: str) -> list[str]:
-    """``conditions`` (``[NAME:]SPEC`` texts) with the lesion terms ``terms`` added to each,
-    every condition keeping its name (``amygdala`` -> ``amygdala:amygdala+motor.x=0.5``,
-    ``sham`` -> ``sham:motor.x=0.5``)."""
-    if not terms:
-        return list(conditions)
-    out = []
-    for text in conditions:
-        text = text.strip()
-        name, sep, rest = text.partition(":")
-        if not (sep and "@" not in name):
-            name, rest = text, text
-        spec = rest.strip()
-        sham = Lesion.parse(spec).is_sham
-        out.append(f"{name.strip()}:{terms if sham else spec + '+' + terms}")
-    return out

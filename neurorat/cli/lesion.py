@@ -226,7 +226,6 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         jax_setup,
         read_params_option,
         study_parameters,
-        with_parameters,
     )
     from neurorat.cli._output import MANIFEST, hold_output, prepare_output
     from neurorat.lesion import LesionError
@@ -238,7 +237,6 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
         raise click.BadParameter(f"brain.{both[0]} is set by both --params and --neurons",
                                  param_hint="'--params'")  # fmt: skip
     brain = {**file_brain, **(brain or {})}
-    conditions = with_parameters(conditions, terms)
     existed = out.exists()
     jax_setup()  # a bad NEURORAT_JAX_CACHE is refused before anything is written
     # one writer per study folder, from reading its manifest to writing study.nc
@@ -254,7 +252,7 @@ def _study(ctx, protocol, conditions, seeds, physics, batch_size, record, out, s
     try:
         plan = plan_study(
             protocol, list(conditions), seeds, physics, out=out, batch_size=batch_size,
-            record=record, protocol_options=options,
+            record=record, protocol_options=options, parameters=terms,
         )  # fmt: skip
     except LesionError as error:
         raise click.BadParameter(str(error), ctx=ctx, param_hint="'--condition'") from None

@@ -133,7 +133,8 @@ class _Drawing:
 
         self.maze = maze = Maze()
         self.fig = fig = plt.figure(figsize=(9.6, 5.4), dpi=80)
-        grid = fig.add_gridspec(3, 2, width_ratios=(1.25, 1), hspace=0.6, wspace=0.25)
+        # hspace: room between the bar panels for the rotated channel names
+        grid = fig.add_gridspec(3, 2, width_ratios=(1.25, 1), hspace=1.0, wspace=0.25)
         ax = fig.add_subplot(grid[:, 0])
         plot_maze(maze, ax)
         ax.get_legend().remove()

@@ -87,6 +87,40 @@ def normalise_conditions(conditions) -> dict[str, Lesion]:
     return out
 
 
+def shared_settings(parameters) -> Lesion:
+    """The settings a study adds to every condition (``parameters``: a mapping path ->
+    number, or a lesion string of ``path=value`` terms) as a :class:`Lesion`; ``None`` or an
+    empty mapping or string is none."""
+    if parameters is None or (isinstance(parameters, Mapping | str) and not parameters):
+        return Lesion()
+    try:
+        if isinstance(parameters, Mapping):
+            return condition_from_settings(parameters)
+        if isinstance(parameters, str):
+            return Lesion.parse(parameters)
+    except LesionError as error:
+        raise LesionError(f"the settings of every condition: {error}") from None
+    raise StudyError(
+        "parameters (the settings of every condition) map parameter paths to numbers, or are "
+        f"a string of 'path=value' terms, got {type(parameters).__name__}"
+    )
+
+
+def with_shared_settings(groups: Mapping[str, Lesion], shared: Lesion) -> dict[str, Lesion]:
+    """Each condition of ``groups`` with the terms of ``shared`` added (a condition that sets
+    one of them too is refused by the lesion grammar, naming both)."""
+    if shared.is_sham:
+        return dict(groups)
+    out = {}
+    for name, lesion in groups.items():
+        try:
+            out[name] = shared if lesion.is_sham else Lesion.parse(f"{lesion}+{shared}")
+        except LesionError as error:
+            raise LesionError(f"condition {name!r} with the settings of every condition: "
+                              f"{error}") from None  # fmt: skip
+    return out
+
+
 def normalise_seeds(seeds) -> Sequence[int]:
     """A count ``n`` -> ``range(n)``; text ``"20"``, ``"1000-1099"`` or ``"3,5,8"`` -> what
     :func:`neurorat._core.seeds.parse_seeds` makes of it; a ``range`` -> itself (bounds checked,

@@ -20,7 +20,13 @@ from neurorat.errors import StudyError
 from neurorat.lesion import Lesion, LesionError
 from neurorat.runtime.lanes import MIN_LANES
 from neurorat.studies import store
-from neurorat.studies.conditions import DEFAULT_SEEDS, normalise_conditions, normalise_seeds
+from neurorat.studies.conditions import (
+    DEFAULT_SEEDS,
+    normalise_conditions,
+    normalise_seeds,
+    shared_settings,
+    with_shared_settings,
+)
 from neurorat.studies.protocols import StudyProtocol, make_protocol
 from neurorat.studies.resources import available_memory, duration_text, free_disk, size_text
 
@@ -202,6 +208,7 @@ def plan_study(
     batch_size: int = 16,
     record: bool = False,
     protocol_options=None,
+    parameters=None,
 ) -> StudyPlan:
     """Validate a study and find the work left; nothing is simulated and nothing is written.
 
@@ -211,7 +218,8 @@ def plan_study(
     the batch size, and -- when ``out`` holds a study -- that it is the same study. ``seeds``
     None: the seeds of the study in ``out`` when it holds one, else :data:`DEFAULT_SEEDS`.
     Planning is lazy (no per-run object is made), so even a huge study is planned at once; see
-    :meth:`StudyPlan.check_resources`.
+    :meth:`StudyPlan.check_resources`. ``parameters``: settings added to every condition (as
+    :func:`study`'s).
 
     Raises
     ------
@@ -225,6 +233,9 @@ def plan_study(
     if batch_size < 1:
         raise StudyError(f"batch_size must be at least 1, got {batch_size}")
     groups = normalise_conditions(conditions)
+    # the control is a condition that changes nothing but what every condition sets
+    sham = [name for name, lesion in groups.items() if lesion.is_sham]
+    groups = with_shared_settings(groups, shared_settings(parameters))
     existing = None
     if out is not None:
         out = Path(out)
@@ -242,7 +253,6 @@ def plan_study(
             proto.validate_lesion(lesion)
         except LesionError as error:
             raise LesionError(f"condition {name!r}: {error}") from None
-    sham = [name for name, lesion in groups.items() if lesion.is_sham]
     control = sham[0] if sham else next(iter(groups))
     manifest = {
         "format": store.FORMAT,

@@ -111,6 +111,7 @@ def study(
     record: bool = False,
     protocol_options=None,
     scheduler=None,
+    parameters=None,
 ) -> xr.Dataset:
     """Run a lesion study: every condition x seed, as vmapped batches, one compile.
 
@@ -154,6 +155,10 @@ def study(
         run again elsewhere. An address that does not answer within
         :data:`neurorat.studies.distributed.CONNECT_TIMEOUT` seconds is refused
         (:class:`StudyError`) before any work. See ``docs/scaling.md``.
+    parameters : settings added to every condition, a mapping path -> number
+        (``{"amygdala.learning_rate": 0.8}``) or a string of ``path=value`` terms (what
+        ``neurorat lesion --params`` passes); the control is still the condition that sets
+        nothing else (``"sham"``), and a condition that sets one of them too is refused.
 
     Returns
     -------
@@ -183,6 +188,6 @@ def study(
     """
     plan = plan_study(
         protocol, conditions, seeds, physics, out=out, batch_size=batch_size, record=record,
-        protocol_options=protocol_options,
+        protocol_options=protocol_options, parameters=parameters,
     )  # fmt: skip
     return run_study(plan, meter=meter, scheduler=scheduler)

@@ -8,7 +8,6 @@ import json
 import pytest
 from click.testing import CliRunner
 
-import neurorat.experiments.plus_maze.experiment as plus_maze
 from neurorat.cli import main
 from neurorat.cli._output import prepare_output
 from neurorat.recordings.netcdf import load
@@ -31,17 +30,6 @@ def refused(result, *words):
     assert len(errors) == 1, result.output
     for word in words:
         assert word in errors[0], result.output
-
-
-@pytest.fixture
-def no_run(monkeypatch):
-    """Fail the test if a batch runs or the closed loop is built."""
-
-    def boom(*args, **kwargs):
-        raise AssertionError("the command started computing despite bad input")
-
-    monkeypatch.setattr(batch, "_run_batch", boom)
-    monkeypatch.setattr(plus_maze, "PlusMazeExperiment", boom)
 
 
 def check_outputs(out, conditions, printed):

@@ -10,12 +10,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import neurorat.experiments.plus_maze.experiment as plus_maze
 from neurorat.cli import main
-from neurorat.fit import search as search_module
 from neurorat.fit.parameter_file import write_parameters
 from neurorat.recordings.netcdf import load
-from neurorat.studies import batch
 
 TINY = ["--population", "4", "--generations", "1", "--seeds", "0-1", "--batch-size", "16",
         "--steps-per-stage", "40", "--quiet"]  # fmt: skip
@@ -34,16 +31,6 @@ def refused(result, *words):
     assert len(errors) == 1, result.output
     for word in words:
         assert word in errors[0], result.output
-
-
-@pytest.fixture
-def no_run(monkeypatch):
-    def boom(*args, **kwargs):
-        raise AssertionError("the command started computing despite bad input")
-
-    monkeypatch.setattr(search_module, "_evaluate", boom)
-    monkeypatch.setattr(batch, "_run_batch", boom)
-    monkeypatch.setattr(plus_maze, "PlusMazeExperiment", boom)
 
 
 def test_fit_end_to_end_then_resumed_by_the_same_command(tmp_path):
@@ -142,6 +129,9 @@ def test_lesion_and_replicate_add_the_file_to_every_condition(tmp_path):
     assert list(ds.condition.values) == ["sham", "amygdala"]
     lesions = [str(v) for v in ds["lesion"].values]
     assert all("motor.disinhibition=0.6" in text for text in lesions), lesions
+    # the sham group, which sets only what every group sets, is still the sham control
+    assert "against 'sham'" in study.output and "no sham condition" not in study.output
+    assert ds.attrs["control_is_sham"] == 1
     rep = invoke("replicate", "--physics", "kinematic", "--sham-only", "--seeds", "1",
                  "--steps-per-stage", "40", "--resamples", "199", "--quiet", "--params", path,
                  "--out", tmp_path / "rep")  # fmt: skip

@@ -230,6 +230,30 @@ def test_plan_counts_work_and_names_groups():
     assert no_sham.control == "stn" and "no sham condition" in no_sham.describe()
 
 
+def test_settings_of_every_condition_keep_the_sham_control_and_the_keys():
+    shared = {"motor.disinhibition": 0.6}
+    plan = plan_study("plus-maze", ["stn", "sham", "no-amy:amygdala"], 2, protocol_options=TINY,
+                      parameters=shared)  # fmt: skip
+    assert plan.control == "sham" and plan.control_is_sham
+    assert str(plan.conditions["sham"]) == "motor.disinhibition=0.6"
+    assert str(plan.conditions["no-amy"]) == "amygdala+motor.disinhibition=0.6"
+    # the same study written out condition by condition: the same runs, by their keys
+    by_hand = plan_study("plus-maze", ["stn+motor.disinhibition=0.6",
+                                       "sham:motor.disinhibition=0.6",
+                                       "no-amy:amygdala+motor.disinhibition=0.6"], 2,
+                         protocol_options=TINY)  # fmt: skip
+    assert [store.lesion_key(x) for x in plan.lesions] == [
+        store.lesion_key(x) for x in by_hand.lesions]  # fmt: skip
+    assert not by_hand.control_is_sham  # written out, nothing says which group is the control
+    assert plan_study("plus-maze", ["sham"], 1, protocol_options=TINY,
+                      parameters="motor.disinhibition=0.6").conditions == {"sham": plan.conditions["sham"]}  # fmt: skip
+    with pytest.raises(LesionError, match="condition 'both' with the settings of every"):
+        plan_study("plus-maze", ["both:motor.disinhibition=0.5"], 1, protocol_options=TINY,
+                   parameters=shared)  # fmt: skip
+    with pytest.raises(StudyError, match="got list"):
+        plan_study("plus-maze", ["sham"], 1, protocol_options=TINY, parameters=[0.6])
+
+
 def test_seed_sets_stay_ranges_when_merged_and_old_lists_are_read():
     merge, encode, decode = store.merge_seeds, store.encode_seeds, store.decode_seeds
     assert merge(range(20), range(40)) == range(40)  # a study grown from 20 to 40 seeds
