@@ -18,8 +18,8 @@ change scaled by the ``learning(<projection>)`` gain.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 
@@ -148,34 +148,20 @@ class CompiledCircuit:
         )
 
 
-_CACHE: collections.OrderedDict = collections.OrderedDict()
-
-
 def compile_circuit(circuit, dt: float) -> CompiledCircuit:
     """Compile ``circuit`` (a description or a builder) for time step ``dt`` seconds.
 
-    The result is cached on ``(description, dt)``: compiling an equal description again (the
-    same circuit built twice) returns the same :class:`CompiledCircuit`, so its step and
-    jitted runners are reused."""
-    d = as_description(circuit)
-    dt = check_dt(dt)
-    key = (d, dt)
-    if key in _CACHE:
-        _CACHE.move_to_end(key)
-        return _CACHE[key]
+    The result is cached on ``(description, dt)`` (the :data:`CACHE_SIZE` most recently used):
+    compiling an equal description again (the same circuit built twice) returns the same
+    :class:`CompiledCircuit`, so its step and jitted runners are reused."""
+    return _compiled_circuit(as_description(circuit), check_dt(dt))
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def _compiled_circuit(d: CircuitDescription, dt: float) -> CompiledCircuit:
     targets = d.lesion_targets
     index = {name: i for i, name in enumerate(targets)}
-    compiled = CompiledCircuit(d, dt, _make_step(d, dt, index), targets, index)
-    _CACHE[key] = compiled
-    while len(_CACHE) > CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return compiled
-
-
-def clear_compiled_circuits() -> None:
-    """Forget every cached :class:`CompiledCircuit` (and the programs its runners compiled):
-    see :func:`neurorat.runtime.memory.release_compiled_programs`."""
-    _CACHE.clear()
+    return CompiledCircuit(d, dt, _make_step(d, dt, index), targets, index)
 
 
 def check_dt(dt) -> float:

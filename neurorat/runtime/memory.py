@@ -61,9 +61,6 @@ def release_compiled_programs() -> None:
     a later run compiles its program again. Nothing is compiled by this call."""
     for cached in _neurorat_caches():
         cached.cache_clear()
-    compiler = sys.modules.get("neurorat.circuits.compiler")
-    if compiler is not None:
-        compiler.clear_compiled_circuits()
     if "jax" in sys.modules:
         sys.modules["jax"].clear_caches()
     gc.collect()

@@ -114,7 +114,7 @@ def with_shared_settings(groups: Mapping[str, Lesion], shared: Lesion) -> dict[s
     out = {}
     for name, lesion in groups.items():
         try:
-            out[name] = shared if lesion.is_sham else Lesion.parse(f"{lesion}+{shared}")
+            out[name] = lesion + shared
         except LesionError as error:
             raise LesionError(f"condition {name!r} with the settings of every condition: "
                               f"{error}") from None  # fmt: skip
